@@ -1,0 +1,130 @@
+"""The contract between the harness and an algorithm.
+
+An algorithm is a class with a typed config (`config_class`), built once per run from the config, the
+env's spaces, the seed and the device. The harness then calls `train(ctx)`, which runs the whole
+training loop against `ctx.env`, an env that counts every step against the run's budget.
+
+The harness owns evaluation and checkpoints, so every algorithm is measured the same way:
+- Evaluation: every `eval.interval` env steps the harness takes `eval_policy()` and runs it on its own,
+  separately seeded eval envs. The algorithm never sees the eval envs.
+- Checkpoints: the harness may checkpoint whenever the algorithm calls `ctx.env.reset()` (and only
+  then), by calling `state_dict()`. To resume, it builds the algorithm anew, calls `load_state_dict`
+  and then `train(ctx)` again, whose first env call is `reset()`, returning the same observation as
+  the uninterrupted run got. So an algorithm must hold everything that outlives an episode boundary
+  in `state_dict()` (weights, optimisers, replay, its RNG states, counters) and keep in loop locals
+  only what starts afresh at `reset()`. Written that way, a resumed run is identical to an
+  uninterrupted one (a test checks it for every algorithm).
+- The budget: when `ctx.done` turns true, `train` returns; stepping past the budget raises
+  `BudgetExhausted`.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from typing import Any, ClassVar, Protocol
+
+import gymnasium as gym
+import numpy as np
+import torch
+from pydantic import BaseModel, ConfigDict
+
+
+class AlgorithmConfig(BaseModel):
+    """Base of every algorithm config: unknown keys are rejected, every field documents itself.
+
+    Write each field's one-line doc as a string literal under it; pydantic turns it into the field's
+    description, which `python -m benchmark list` prints.
+    """
+
+    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True, frozen=True)
+
+
+class BudgetExhausted(RuntimeError):
+    """An env step was asked for after the run's env-step budget was spent."""
+
+
+class Policy(Protocol):
+    """A deterministic policy as the harness evaluates it. `reset` is called at each episode start
+    (hierarchical policies drop their current skill there)."""
+
+    def reset(self) -> None: ...
+
+    def act(self, obs: np.ndarray) -> np.ndarray: ...
+
+
+class TrainContext(Protocol):
+    """What the harness hands to `Algorithm.train`."""
+
+    env: gym.Env
+    """The training env. Counts steps; `reset()` is seeded by the harness (pass no seed)."""
+    seed: int
+    device: torch.device
+    budget: int
+    """Env steps this run may take in all."""
+
+    @property
+    def steps(self) -> int:
+        """Env steps taken so far (including those before a resume)."""
+        ...
+
+    @property
+    def done(self) -> bool:
+        """True once the budget is spent (or the run was asked to stop): return from `train`."""
+        ...
+
+    def log(self, metrics: Mapping[str, float]) -> None:
+        """Record training diagnostics at the current env step (CSV and TensorBoard). A NaN or
+        infinite value fails the run with the metric's name as the reason."""
+        ...
+
+
+class Algorithm(ABC):
+    """Subclass, set `config_class`, and register with `@register_algorithm("name")`."""
+
+    config_class: ClassVar[type[AlgorithmConfig]]
+    needs_skills: ClassVar[bool] = False
+    """Whether the harness must provide a skill model (skill-based methods)."""
+
+    def __init__(
+        self,
+        config: AlgorithmConfig,
+        observation_space: gym.spaces.Box,
+        action_space: gym.spaces.Box,
+        seed: int,
+        device: torch.device,
+    ) -> None:
+        self.config = config
+        self.observation_space = observation_space
+        self.action_space = action_space
+        self.seed = seed
+        self.device = device
+
+    @abstractmethod
+    def train(self, ctx: TrainContext) -> None:
+        """Train until `ctx.done`."""
+
+    @abstractmethod
+    def eval_policy(self) -> Policy:
+        """The deterministic policy to evaluate now."""
+
+    @abstractmethod
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue training identically (see the module docstring)."""
+
+    @abstractmethod
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        """Restore what `state_dict` returned."""
+
+
+class FunctionPolicy:
+    """A stateless policy from a function of the observation (flat algorithms)."""
+
+    def __init__(self, act_fn: Any) -> None:
+        self._act = act_fn
+
+    def reset(self) -> None:
+        pass
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        return np.asarray(self._act(obs))

@@ -1,0 +1,1 @@
+"""Building blocks shared by the algorithms: networks, replay, learning cores."""

@@ -1,0 +1,163 @@
+"""Command line: `python -m benchmark {run,list} ...` (see `--help` of each)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from benchmark.spec import SuiteError
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "handler"):
+        parser.print_help()
+        return EXIT_BAD_INPUT
+    code: int = args.handler(args)
+    return code
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="python -m benchmark",
+        description="The reproducibility benchmark for skill-based RL.",
+    )
+    commands = parser.add_subparsers(metavar="COMMAND")
+
+    run = commands.add_parser(
+        "run",
+        help="run every cell of a suite (resumably)",
+        description="Run every (task × algorithm × variant × seed) cell of a suite file. Finished "
+        "runs are skipped, interrupted ones resume from their last checkpoint. The suite is fully "
+        "validated first; a bad one exits 2 having written nothing.",
+    )
+    run.add_argument("suite", type=Path, help="suite YAML file, e.g. suites/smoke.yaml")
+    run.add_argument("--results", type=Path, default=None,
+                     help="results folder (default: results/<suite name>)")
+    run.add_argument("--workers", type=int, default=None,
+                     help="parallel runs (default: the number of cores); 1 runs in this process")
+    run.add_argument("--set", dest="set_values", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a suite key, e.g. --set budget=2000 "
+                     "--set algorithms.sac.batch_size=64 (VALUE is YAML); repeatable")
+    run.add_argument("--dry-run", action="store_true",
+                     help="validate and list the cells without running anything")
+    run.set_defaults(handler=_cmd_run)
+
+    show = commands.add_parser(
+        "list",
+        help="show registered algorithms (with config fields) and tasks (with metadata)",
+        description="Show every registered algorithm with its config fields and defaults, and "
+        "every task with its metadata.",
+    )
+    show.add_argument("what", nargs="?", choices=["algorithms", "tasks"], default=None,
+                      help="only algorithms or only tasks")
+    show.add_argument("--json", action="store_true", help="machine-readable output")
+    show.set_defaults(handler=_cmd_list)
+    return parser
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from benchmark.launchers.local import launch
+    from benchmark.plan import expand
+    from benchmark.spec import load_suite
+    from benchmark.store import write_json
+
+    if args.workers is not None and args.workers < 1:
+        print(f"--workers: expected a positive integer, got {args.workers}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        suite = load_suite(args.suite, args.set_values)
+    except SuiteError as error:
+        print(f"invalid suite:\n{error}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    cells = expand(suite)
+    results = args.results or Path("results") / suite.name
+    if args.dry_run:
+        for cell in cells:
+            print(cell.folder_name)
+        print(f"{len(cells)} cells; results would go to {results}")
+        return EXIT_OK
+    results.mkdir(parents=True, exist_ok=True)
+    write_json(results / "suite.json", {
+        "suite": suite.model_dump(mode="json"),
+        "source": str(args.suite),
+        "set": args.set_values,
+        "cells": [
+            {"folder": c.folder_name, "run_id": c.run_id, "algorithm": c.algorithm,
+             "task": c.task, "seed": c.seed, "variant": c.variant}
+            for c in cells
+        ],
+    })
+    summary = launch(cells, results, workers=args.workers,
+                     keep_checkpoint=suite.checkpoint.keep)
+    done = summary.count("done") + summary.count("skipped")
+    print(f"{done}/{len(cells)} cells done ({summary.count('skipped')} were done already), "
+          f"{summary.count('failed')} failed, {summary.count('interrupted')} interrupted; "
+          f"results in {results}")
+    for cell, result in summary.failed:
+        print(f"  failed: {cell.folder_name}: {result.reason} (see {result.folder}/failed.json)",
+              file=sys.stderr)
+    if summary.interrupted:
+        print("interrupted: run the same command again to resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    return EXIT_FAILED if summary.failed else EXIT_OK
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    from algorithms.registry import algorithm_names, get_algorithm
+    from benchmark.tasks import get_task, task_names
+
+    listing: dict[str, Any] = {}
+    if args.what in (None, "algorithms"):
+        listing["algorithms"] = {}
+        for name in algorithm_names():
+            entry = get_algorithm(name)
+            fields = {}
+            defaults = entry.make_config({}).model_dump(mode="json")
+            for field_name, info in entry.config_class.model_fields.items():
+                fields[field_name] = {
+                    "type": _type_name(info.annotation),
+                    "default": defaults[field_name],
+                    "doc": info.description or "",
+                    "fixed": field_name in entry.preset,
+                }
+            listing["algorithms"][name] = {
+                "description": entry.description,
+                "needs_skills": entry.cls.needs_skills,
+                "config": fields,
+                "task_defaults": dict(entry.task_defaults),
+            }
+    if args.what in (None, "tasks"):
+        listing["tasks"] = {name: get_task(name).metadata() for name in task_names()}
+    if args.json:
+        print(json.dumps(listing, indent=2, default=str))
+        return EXIT_OK
+    for name, algo in listing.get("algorithms", {}).items():
+        print(f"algorithm {name}: {algo['description']}")
+        for field_name, f in algo["config"].items():
+            fixed = " (fixed)" if f["fixed"] else ""
+            print(f"    {field_name}: {f['type']} = {f['default']!r}{fixed}  {f['doc']}")
+    for name, meta in listing.get("tasks", {}).items():
+        score = meta["score"]
+        shown = "raw return" if score is None else (
+            f"{score['kind']} [{score['low']:g}, {score['high']:g}]")
+        print(f"task {name}: horizon {meta['horizon']}, score {shown}"
+              + (f", skills from {meta['data_family']}" if meta["data_family"] else ""))
+    print("(any gymnasium env id is also a task as gym/<id>)"
+          if args.what in (None, "tasks") else "", end="\n" if args.what in (None, "tasks") else "")
+    return EXIT_OK
+
+
+def _type_name(annotation: Any) -> str:
+    return getattr(annotation, "__name__", None) or str(annotation).replace("typing.", "")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

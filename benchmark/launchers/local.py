@@ -1,0 +1,223 @@
+"""The local launcher: a spawn-context process pool, one run per worker, with a live display.
+
+Ctrl-C once: every running run checkpoints at its next episode start and stops; cells not started
+yet are not started. Ctrl-C twice: the workers are killed at once (their last checkpoints remain).
+Either way the next `benchmark run` of the suite resumes where this one left off.
+
+With `workers=1` the runs go in this process (no pool), with the same stop behaviour.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import queue
+import signal
+import threading
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import FrameType
+from typing import Any
+
+import torch
+
+from benchmark.launchers.display import Display
+from benchmark.plan import Cell
+from benchmark.runner import RunResult, run_cell
+from benchmark.store import RunFolder
+
+
+@dataclass
+class Summary:
+    """What a launch did, cell by cell."""
+
+    results: list[tuple[Cell, RunResult]] = field(default_factory=list)
+    interrupted: bool = False
+
+    def count(self, status: str) -> int:
+        return sum(1 for _, r in self.results if r.status == status)
+
+    @property
+    def failed(self) -> list[tuple[Cell, RunResult]]:
+        return [(c, r) for c, r in self.results if r.status == "failed"]
+
+
+def default_workers() -> int:
+    return os.cpu_count() or 1
+
+
+def threads_per_worker(workers: int) -> int:
+    """Torch intra-op threads per run, so that runs do not oversubscribe the cores."""
+    return max(1, default_workers() // workers)
+
+
+class _StopSignal:
+    """First SIGINT/SIGTERM: ask runs to stop at their next safe point. Second: raise."""
+
+    def __init__(self, on_first: Callable[[], None]) -> None:
+        self.requested = False
+        self._on_first = on_first
+        self._previous: dict[int, Any] = {}
+
+    def __enter__(self) -> _StopSignal:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        self._on_first()
+
+
+def launch(
+    cells: Sequence[Cell],
+    results: Path,
+    workers: int | None = None,
+    keep_checkpoint: bool = False,
+    display: Display | None = None,
+) -> Summary:
+    """Run every cell not done yet; return what happened to each."""
+    workers = max(1, min(workers or default_workers(), max(len(cells), 1)))
+    display = display or Display(len(cells))
+    summary = Summary()
+    todo = []
+    for cell in cells:
+        folder = cell.folder(results)
+        if (folder / "done.json").exists():
+            summary.results.append((cell, RunResult(folder, "skipped")))
+            display.finished(cell.folder_name, "skipped")
+        else:
+            todo.append(cell)
+    with display:
+        if workers == 1:
+            _launch_here(todo, results, keep_checkpoint, display, summary)
+        else:
+            _launch_pool(todo, results, workers, keep_checkpoint, display, summary)
+    return summary
+
+
+def _launch_here(
+    cells: Sequence[Cell], results: Path, keep: bool, display: Display, summary: Summary
+) -> None:
+    torch.set_num_threads(threads_per_worker(1))
+    with _StopSignal(display.stopping) as stop:
+        for cell in cells:
+            if stop.requested:
+                summary.interrupted = True
+                break
+            name = cell.folder_name
+            display.started(name)
+            result = run_cell(
+                cell.resolved,
+                cell.folder(results),
+                progress=lambda msg, name=name: display.update(name, msg),
+                should_stop=lambda: stop.requested,
+                keep_checkpoint=keep,
+            )
+            summary.results.append((cell, result))
+            display.finished(name, result.status, result.reason)
+        summary.interrupted = summary.interrupted or stop.requested
+
+
+# -- the pool ------------------------------------------------------------------------------------
+
+_worker_queue: Any = None
+_worker_stop: Any = None
+
+
+def _init_worker(progress_queue: Any, stop_event: Any, threads: int) -> None:
+    global _worker_queue, _worker_stop
+    _worker_queue, _worker_stop = progress_queue, stop_event
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; runs stop at safe points
+    torch.set_num_threads(threads)
+
+
+def _run_in_worker(resolved: dict[str, Any], folder: str, name: str, keep: bool) -> RunResult:
+    if _worker_stop.is_set():
+        return RunResult(Path(folder), "interrupted")
+    _worker_queue.put((name, {"event": "started"}))
+    return run_cell(
+        resolved,
+        Path(folder),
+        progress=lambda msg: _worker_queue.put((name, dict(msg))),
+        should_stop=_worker_stop.is_set,
+        keep_checkpoint=keep,
+    )
+
+
+def _launch_pool(
+    cells: Sequence[Cell],
+    results: Path,
+    workers: int,
+    keep: bool,
+    display: Display,
+    summary: Summary,
+) -> None:
+    context = multiprocessing.get_context("spawn")
+    progress_queue = context.Queue()
+    stop_event = context.Event()
+    pool = ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=context,
+        initializer=_init_worker,
+        initargs=(progress_queue, stop_event, threads_per_worker(workers)),
+    )
+
+    def request_stop() -> None:
+        stop_event.set()
+        display.stopping()
+
+    pending: dict[Future[RunResult], Cell] = {}
+    try:
+        with _StopSignal(request_stop) as stop:
+            for cell in cells:
+                future = pool.submit(
+                    _run_in_worker, cell.resolved, str(cell.folder(results)), cell.folder_name, keep
+                )
+                pending[future] = cell
+            while pending:
+                done, _ = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                _drain(progress_queue, display)
+                for future in done:
+                    cell = pending.pop(future)
+                    try:
+                        result = future.result()
+                    except Exception as error:  # a worker died (killed, out of memory)
+                        reason = f"worker process lost: {type(error).__name__}: {error}"
+                        result = RunResult(cell.folder(results), "failed", 0, reason)
+                        RunFolder(result.folder).mark_failed(reason, "", 0)
+                    summary.results.append((cell, result))
+                    display.finished(cell.folder_name, result.status, result.reason)
+            summary.interrupted = stop.requested
+    except KeyboardInterrupt:
+        summary.interrupted = True
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.kill()  # second Ctrl-C: no waiting; the last checkpoints remain
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+        _drain(progress_queue, display)
+
+
+def _drain(progress_queue: Any, display: Display) -> None:
+    deadline = time.monotonic() + 0.1
+    while time.monotonic() < deadline:
+        try:
+            name, message = progress_queue.get_nowait()
+        except queue.Empty:
+            return
+        if message.get("event") == "started":
+            display.started(name)
+        else:
+            display.update(name, message)

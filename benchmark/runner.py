@@ -1,0 +1,270 @@
+"""Running one cell into its run folder: fresh, resumed from a checkpoint, or skipped if done.
+
+The runner knows nothing about any one algorithm. It builds the task's envs and the algorithm from
+the resolved config, hooks evaluation and checkpoints into the training env (see
+`benchmark.context`), and writes the run folder (`benchmark.store`). Launchers call `run_cell` in
+whatever process they like; it only needs the resolved config and a folder.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import traceback
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from algorithms.base import Algorithm
+from algorithms.registry import get_algorithm
+from benchmark import provenance
+from benchmark.artifacts import content_hash
+from benchmark.context import BudgetEnv, RunContext
+from benchmark.evaluation import evaluate
+from benchmark.seeding import get_rng_states, seed_everything, set_rng_states
+from benchmark.store import RunFolder, read_json, write_json
+from benchmark.tasks import get_task
+
+ProgressFn = Callable[[Mapping[str, Any]], None]
+PROGRESS_PERIOD_S = 1.0
+
+
+class RunInterrupted(Exception):
+    """A stop was requested; the run checkpointed at its next episode start and left."""
+
+
+@dataclass(frozen=True)
+class RunResult:
+    folder: Path
+    status: str
+    """'done', 'skipped' (was done already), 'failed' or 'interrupted'."""
+    steps: int = 0
+    reason: str = ""
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise RuntimeError("the suite asks for device 'cuda' but torch sees no CUDA device")
+    return torch.device(name)
+
+
+def run_cell(
+    resolved: Mapping[str, Any],
+    folder: Path,
+    *,
+    progress: ProgressFn | None = None,
+    should_stop: Callable[[], bool] = lambda: False,
+    keep_checkpoint: bool = False,
+) -> RunResult:
+    """Run (or resume, or skip) the cell described by `resolved` in `folder`."""
+    run = RunFolder(folder)
+    if run.is_done():
+        return RunResult(run.path, "skipped")
+    run.path.mkdir(parents=True, exist_ok=True)
+    if run.config.exists():
+        if run.read_config() != dict(resolved):
+            raise RuntimeError(f"{run.config} holds a different config than this cell; not touching it")
+    else:
+        run.write_config(resolved)
+    session = _Session(resolved, run, progress, should_stop)
+    try:
+        session.execute(keep_checkpoint)
+    except RunInterrupted:
+        return RunResult(run.path, "interrupted", session.steps)
+    except Exception as error:
+        reason = f"{type(error).__name__}: {error}"
+        run.mark_failed(reason, traceback.format_exc(), session.steps)
+        return RunResult(run.path, "failed", session.steps, reason)
+    return RunResult(run.path, "done", session.steps)
+
+
+class _Session:
+    """One attempt at a run: from scratch or from the run's last checkpoint."""
+
+    def __init__(
+        self,
+        resolved: Mapping[str, Any],
+        run: RunFolder,
+        progress: ProgressFn | None,
+        should_stop: Callable[[], bool],
+    ) -> None:
+        self.resolved = resolved
+        self.run = run
+        self.progress = progress
+        self.should_stop = should_stop
+        self.seed = int(resolved["seed"])
+        self.budget = int(resolved["budget"])
+        self.eval_interval = int(resolved["eval"]["interval"])
+        self.eval_episodes = int(resolved["eval"]["episodes"])
+        self.checkpoint_interval = int(resolved["checkpoint_interval"])
+        self.evals: list[dict[str, float]] = []
+        self.elapsed_before = 0.0  # wall time of earlier sessions of this run
+        self.last_checkpoint_step = 0
+        self.started = time.monotonic()
+        self.start_steps = 0
+        self.last_progress = 0.0
+        self.env: BudgetEnv | None = None
+        self.algo: Algorithm | None = None
+        self.eval_env: Any = None
+        self.tb: Any = None
+        self.diagnostics: Any = None
+
+    @property
+    def steps(self) -> int:
+        return self.env.steps if self.env is not None else 0
+
+    def wall_time(self) -> float:
+        return self.elapsed_before + time.monotonic() - self.started
+
+    # -- the run ------------------------------------------------------------------------------
+
+    def execute(self, keep_checkpoint: bool) -> None:
+        resolved = self.resolved
+        task = get_task(resolved["task"])
+        entry = get_algorithm(resolved["algorithm"])
+        config = entry.config_class.model_validate(resolved["algorithm_config"])
+        device = resolve_device(resolved["device"])
+        run_id = content_hash(dict(resolved), length=12)
+
+        seed_everything(self.seed)
+        self.env = BudgetEnv(task.make_env(), self.budget, self.seed)
+        self.eval_env = task.make_env()
+        self.algo = entry.cls(
+            config, self.env.observation_space, self.env.action_space, self.seed, device
+        )
+        checkpoint = self.run.load_checkpoint()
+        if checkpoint is not None:
+            self._restore(checkpoint)
+        self._record_provenance(provenance.collect(self.seed, run_id, str(device)))
+        self._open_logs(purge_step=self.steps if checkpoint is not None else None)
+        try:
+            self.env.after_step = self._after_step
+            self.env.before_reset = self._before_reset
+            if checkpoint is None:
+                self.run.write_evals([])
+                self._evaluate()  # step 0: the untrained policy
+            ctx = RunContext(self.env, self.seed, device, self._log)
+            self.algo.train(ctx)
+            if self.env.steps < self.budget:
+                raise RuntimeError(
+                    f"train() returned after {self.env.steps} of {self.budget} env steps"
+                )
+        finally:
+            self._close_logs()
+        last = self.evals[-1]
+        self.run.mark_done({
+            "steps": self.env.steps,
+            "episodes": self.env.episodes,
+            "evaluations": len(self.evals),
+            "final_return": last["return"],
+            "final_success": last["success"],
+            "wall_time": self.wall_time(),
+        })
+        if not keep_checkpoint and self.run.checkpoint.exists():
+            self.run.checkpoint.unlink()
+
+    # -- hooks called by the training env -----------------------------------------------------
+
+    def _after_step(self, steps: int) -> None:
+        if steps % self.eval_interval == 0 or steps == self.budget:
+            self._evaluate()
+        now = time.monotonic()
+        if self.progress is not None and (now - self.last_progress >= PROGRESS_PERIOD_S
+                                          or steps == self.budget):
+            self.last_progress = now
+            self.progress({
+                "event": "progress",
+                "steps": steps,
+                "budget": self.budget,
+                "steps_per_s": (steps - self.start_steps) / max(now - self.started, 1e-9),
+            })
+
+    def _before_reset(self) -> None:
+        assert self.env is not None
+        steps = self.env.steps
+        if self.should_stop():
+            if steps > self.last_checkpoint_step:
+                self._checkpoint()
+            raise RunInterrupted
+        if steps - self.last_checkpoint_step >= self.checkpoint_interval:
+            self._checkpoint()
+
+    # -- evaluation, checkpoints, logs --------------------------------------------------------
+
+    def _evaluate(self) -> None:
+        assert self.algo is not None
+        row = {"step": self.steps, **evaluate(self.algo.eval_policy(), self.eval_env,
+                                               self.eval_episodes, self.seed)}
+        row["wall_time"] = self.wall_time()
+        if self.tb is not None:
+            for key in ("return", "success", "episode_length"):
+                self.tb.add_scalar(f"eval/{key}", row[key], row["step"])
+        self.evals.append(row)
+        self.run.write_evals(self.evals)
+
+    def _checkpoint(self) -> None:
+        assert self.env is not None and self.algo is not None
+        if self.diagnostics is not None:
+            self.diagnostics.flush()
+        harness = {
+            "steps": self.env.steps,
+            "episodes": self.env.episodes,
+            "evals": self.evals,
+            "wall_time": self.wall_time(),
+            "diagnostics_bytes": self.run.diagnostics.stat().st_size
+            if self.run.diagnostics.exists() else 0,
+            "rng": get_rng_states(),
+        }
+        self.run.save_checkpoint({"algorithm": self.algo.state_dict(), "harness": harness},
+                                 step=self.env.steps)
+        self.last_checkpoint_step = self.env.steps
+
+    def _restore(self, checkpoint: Mapping[str, Any]) -> None:
+        assert self.env is not None and self.algo is not None
+        harness = checkpoint["harness"]
+        self.algo.load_state_dict(checkpoint["algorithm"])
+        self.env.steps = self.start_steps = self.last_checkpoint_step = int(harness["steps"])
+        self.env.episodes = int(harness["episodes"])
+        self.evals = [dict(row) for row in harness["evals"]]
+        self.elapsed_before = float(harness["wall_time"])
+        self.run.write_evals(self.evals)  # drop rows written after the checkpoint
+        if self.run.diagnostics.exists():
+            with self.run.diagnostics.open("r+b") as handle:
+                handle.truncate(int(harness["diagnostics_bytes"]))
+        set_rng_states(harness["rng"])
+
+    def _record_provenance(self, session: dict[str, Any]) -> None:
+        path = self.run.provenance
+        record = read_json(path) if path.exists() else {
+            "run_id": session["run_id"], "config_hash": session["config_hash"],
+            "seeds": {"run": self.seed, "derivation": "numpy SeedSequence([run, stream, index])"},
+            "sessions": [],
+        }
+        record["sessions"].append({**session, "resumed_at_step": self.steps})
+        write_json(path, record)
+
+    def _open_logs(self, purge_step: int | None) -> None:
+        self.diagnostics = self.run.diagnostics.open("a")
+        try:
+            from torch.utils.tensorboard import SummaryWriter
+        except ImportError:  # tensorboard is optional
+            self.tb = None
+        else:
+            self.tb = SummaryWriter(str(self.run.tensorboard), purge_step=purge_step)
+
+    def _close_logs(self) -> None:
+        if self.diagnostics is not None:
+            self.diagnostics.close()
+        if self.tb is not None:
+            self.tb.close()
+
+    def _log(self, step: int, metrics: Mapping[str, float]) -> None:
+        self.diagnostics.write(json.dumps({"step": step, **metrics}) + "\n")
+        if self.tb is not None:
+            for key, value in metrics.items():
+                self.tb.add_scalar(f"train/{key}", value, step)

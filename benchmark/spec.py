@@ -1,0 +1,406 @@
+"""Suite files: their typed schema, loading, `--set` overrides and validation.
+
+A suite is tasks × algorithms × (base + variants) × seeds, with one budget and one evaluation
+protocol for all of its cells:
+
+    name: smoke
+    tasks: [gym/Pendulum-v1]
+    algorithms:            # registry name -> config overrides ({} for the published defaults)
+      sac: {learning_starts: 500}
+    seeds: [0, 1]          # or a count: `seeds: 3` means [0, 1, 2]
+    budget: 5000           # env steps per run
+    eval: {interval: 1000, episodes: 5}
+    variants:              # optional: ablations (overrides) and sweeps (grid or seeded random)
+      - {name: small_batch, algorithms: [sac], overrides: {batch_size: 64}}
+      - {name: lr, grid: {policy_lr: [1.0e-4, 1.0e-3]}}
+      - name: rand
+        random: {samples: 4, seed: 0, space: {tau: {log_uniform: [1.0e-3, 1.0e-1]}}}
+
+Everything is checked before anything runs: the YAML, the schema, the algorithm and task names
+(with the closest valid names), and every override against its algorithm's typed config. A bad file
+raises `SuiteError` listing each problem as `file: key.path: what was expected`.
+"""
+
+from __future__ import annotations
+
+import difflib
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from algorithms.registry import get_algorithm
+from benchmark.registry import UnknownNameError
+from benchmark.tasks import get_task
+
+
+class SuiteError(ValueError):
+    """A suite that cannot run. `problems` holds (key path, message) pairs."""
+
+    def __init__(self, source: str, problems: Sequence[tuple[str, str]]) -> None:
+        self.source = source
+        self.problems = list(problems)
+        lines = [f"{source}: {path}: {message}" if path else f"{source}: {message}"
+                 for path, message in self.problems]
+        super().__init__("\n".join(lines))
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True, frozen=True)
+
+
+class EvalSettings(_Strict):
+    interval: Annotated[int, Field(gt=0)]
+    """Evaluate every this many env steps (and at step 0 and at the end of the budget)."""
+    episodes: Annotated[int, Field(gt=0)] = 10
+    """Episodes of the deterministic policy per evaluation, on separately seeded eval envs."""
+
+
+class CheckpointSettings(_Strict):
+    interval: Annotated[int, Field(gt=0)] | None = None
+    """Checkpoint at the first episode start at least this many env steps after the last one
+    (default: the eval interval)."""
+    keep: bool = False
+    """Keep the last checkpoint after a run finishes (it holds the replay buffer: large)."""
+
+
+class Choice(_Strict):
+    choice: Annotated[list[Any], Field(min_length=1)]
+
+
+class Uniform(_Strict):
+    uniform: tuple[float, float]
+
+
+class LogUniform(_Strict):
+    log_uniform: tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]]
+
+
+class IntUniform(_Strict):
+    int_uniform: tuple[int, int]
+    """Inclusive bounds."""
+
+
+Distribution = Choice | Uniform | LogUniform | IntUniform
+
+
+class RandomSearch(_Strict):
+    samples: Annotated[int, Field(gt=0)]
+    """How many configurations to draw."""
+    seed: int = 0
+    """Seed of the draw: the same seed gives the same configurations."""
+    space: Annotated[dict[str, Distribution], Field(min_length=1)]
+    """Hyperparameter -> distribution ({choice: [..]}, {uniform: [lo, hi]}, {log_uniform: [lo, hi]},
+    {int_uniform: [lo, hi]})."""
+
+
+class Variant(_Strict):
+    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
+    """Label of the variant in results and reports."""
+    algorithms: list[str] | None = None
+    """Algorithms it applies to (default: all of the suite's)."""
+    overrides: dict[str, Any] | None = None
+    """A named ablation: one set of config overrides."""
+    grid: dict[str, Annotated[list[Any], Field(min_length=1)]] | None = None
+    """A grid sweep: every combination of these values."""
+    random: RandomSearch | None = None
+    """A random sweep: seeded draws from these distributions."""
+
+    @model_validator(mode="after")
+    def _exactly_one_kind(self) -> Variant:
+        given = [k for k in ("overrides", "grid", "random") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(
+                "a variant needs exactly one of 'overrides', 'grid' or 'random'"
+                + (f" (got {', '.join(given)})" if given else "")
+            )
+        return self
+
+
+class Suite(_Strict):
+    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
+    """Suite name; results go to results/<name>/ by default. Defaults to the file's stem."""
+    description: str = ""
+    tasks: Annotated[list[str], Field(min_length=1)]
+    """Registry names of the tasks (`python -m benchmark list`)."""
+    algorithms: Annotated[dict[str, dict[str, Any]], Field(min_length=1)]
+    """Registry name -> config overrides (an empty mapping for the published defaults)."""
+    seeds: Annotated[list[int], Field(min_length=1)]
+    """Seeds of every cell (a count N in the file means 0..N-1)."""
+    budget: Annotated[int, Field(gt=0)]
+    """Env steps per run."""
+    eval: EvalSettings
+    checkpoint: CheckpointSettings = CheckpointSettings()
+    variants: list[Variant] = []
+    include_base: bool = True
+    """Also run each algorithm without any variant (the base of every ablation)."""
+    device: Literal["cpu", "cuda", "auto"] = "cpu"
+    """Torch device of the runs; 'auto' takes CUDA when available."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _expand_seed_count(cls, data: Any) -> Any:
+        if isinstance(data, dict) and isinstance(data.get("seeds"), int) and not isinstance(
+            data.get("seeds"), bool
+        ):
+            count = data["seeds"]
+            if count <= 0:
+                raise ValueError("seeds: a seed count must be positive")
+            data = {**data, "seeds": list(range(count))}
+        return data
+
+
+# ----------------------------------------------------------------------------------------------
+# Loading
+
+
+def parse_set(assignments: Sequence[str]) -> list[tuple[list[str], Any]]:
+    """`KEY=VALUE` strings → (key path, YAML-parsed value). Raises SuiteError on a malformed one."""
+    parsed = []
+    for text in assignments:
+        key, sep, value = text.partition("=")
+        if not sep or not key or any(not part for part in key.split(".")):
+            raise SuiteError("--set", [(text, "expected KEY=VALUE with a dotted KEY, e.g. budget=2000")])
+        try:
+            parsed.append((key.split("."), yaml.safe_load(value)))
+        except yaml.YAMLError as error:
+            raise SuiteError("--set", [(key, f"value is not valid YAML: {error}")]) from error
+    return parsed
+
+
+def apply_set(raw: dict[str, Any], assignments: Sequence[tuple[list[str], Any]], source: str) -> None:
+    """Set each key path in the raw suite mapping (creating mappings; numeric parts index lists)."""
+    for path, value in assignments:
+        node: Any = raw
+        for depth, part in enumerate(path):
+            last = depth == len(path) - 1
+            where = ".".join(path[: depth + 1])
+            if isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    raise SuiteError(source, [(where, f"no list item {part!r} (--set)")])
+                if last:
+                    node[int(part)] = value
+                else:
+                    node = node[int(part)]
+            elif isinstance(node, dict):
+                if last:
+                    node[part] = value
+                else:
+                    if node.get(part) is None:
+                        node[part] = {}
+                    node = node[part]
+            else:
+                raise SuiteError(source, [(where, f"cannot set a key inside a {type(node).__name__} (--set)")])
+
+
+def read_suite_file(path: Path) -> dict[str, Any]:
+    """The raw mapping of a suite file, or SuiteError naming what is wrong with the file."""
+    source = str(path)
+    try:
+        text = Path(path).read_text()
+    except FileNotFoundError:
+        raise SuiteError(source, [("", "no such file")]) from None
+    except (OSError, UnicodeDecodeError) as error:
+        raise SuiteError(source, [("", f"cannot read the file ({error})")]) from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as error:
+        raise SuiteError(source, [("", f"not valid YAML: {error}")]) from None
+    if not isinstance(raw, dict):
+        raise SuiteError(source, [("", f"expected a mapping at the top level, got {type(raw).__name__}")])
+    return raw
+
+
+def load_suite(path: Path | str, set_values: Sequence[str] = ()) -> Suite:
+    """Read, override, and fully validate a suite file. Raises SuiteError; never runs anything."""
+    path = Path(path)
+    raw = read_suite_file(path)
+    raw.setdefault("name", path.stem)
+    apply_set(raw, parse_set(set_values), str(path))
+    return validate_suite(raw, str(path))
+
+
+def validate_suite(raw: Mapping[str, Any], source: str) -> Suite:
+    try:
+        suite = Suite.model_validate(raw)
+    except ValidationError as error:
+        raise SuiteError(source, [_describe(e, Suite) for e in error.errors()]) from None
+    problems = _check_names_and_overrides(suite)
+    if problems:
+        raise SuiteError(source, problems)
+    return suite
+
+
+def _loc(loc: Sequence[Any]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _describe(error: Mapping[str, Any], model: type[BaseModel] | None) -> tuple[str, str]:
+    """A pydantic error as (key path, message), with did-you-mean for unknown keys."""
+    loc = [p for p in error["loc"] if not _is_union_tag(p)]
+    path = _loc(loc)
+    if error["type"] == "extra_forbidden":
+        fields = _fields_at(model, loc[:-1])
+        close = difflib.get_close_matches(str(loc[-1]), fields, n=3, cutoff=0.5)
+        hint = f"; did you mean {', '.join(close)}?" if close else (
+            f"; valid keys: {', '.join(fields)}" if fields else "")
+        return path, f"unknown key{hint}"
+    if error["type"] == "missing":
+        return path, "required key is missing"
+    got = error.get("input")
+    shown = repr(got) if not isinstance(got, dict | list) or len(repr(got)) < 60 else type(got).__name__
+    return path, f"{error['msg']} (got {shown})"
+
+
+def _is_union_tag(part: Any) -> bool:
+    # pydantic names union members in the location ('Choice', 'tuple[float, float]', ...)
+    return isinstance(part, str) and (part[:1].isupper() or "[" in part)
+
+
+def _fields_at(model: type[BaseModel] | None, loc: Sequence[Any]) -> list[str]:
+    """Field names of the (nested) model at a location, for suggestions."""
+    current: Any = model
+    for part in loc:
+        if isinstance(part, int) or current is None:
+            continue
+        field = getattr(current, "model_fields", {}).get(part)
+        if field is None:
+            return []
+        annotation = field.annotation
+        current = _model_in(annotation)
+    return sorted(getattr(current, "model_fields", {})) if current is not None else []
+
+
+def _model_in(annotation: Any) -> type[BaseModel] | None:
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in getattr(annotation, "__args__", ()):
+        found = _model_in(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def _check_names_and_overrides(suite: Suite) -> list[tuple[str, str]]:
+    problems: list[tuple[str, str]] = []
+    for i, task in enumerate(suite.tasks):
+        try:
+            get_task(task)
+        except UnknownNameError as error:
+            problems.append((f"tasks[{i}]", _unknown(error)))
+        except Exception as error:  # a task family that cannot build this name says why
+            problems.append((f"tasks[{i}]", f"task {task!r} cannot be used: {error}"))
+    if len(set(suite.seeds)) != len(suite.seeds):
+        problems.append(("seeds", "seeds must be distinct"))
+    known: list[str] = []
+    for name, overrides in suite.algorithms.items():
+        try:
+            get_algorithm(name)
+        except UnknownNameError as error:
+            problems.append((f"algorithms.{name}", _unknown(error)))
+            continue
+        known.append(name)
+        problems += check_overrides(name, overrides, f"algorithms.{name}")
+    names = [v.name for v in suite.variants]
+    for i, variant in enumerate(suite.variants):
+        where = f"variants[{i}]"
+        if names.count(variant.name) > 1:
+            problems.append((f"{where}.name", f"variant name {variant.name!r} is used twice"))
+        targets = variant.algorithms if variant.algorithms is not None else list(suite.algorithms)
+        for j, algo in enumerate(targets):
+            if algo not in suite.algorithms:
+                close = difflib.get_close_matches(algo, list(suite.algorithms), n=3, cutoff=0.5)
+                hint = f"; did you mean {', '.join(close)}?" if close else ""
+                problems.append((f"{where}.algorithms[{j}]",
+                                 f"{algo!r} is not one of this suite's algorithms{hint}"))
+        for algo in (t for t in targets if t in known):
+            base = suite.algorithms[algo]
+            for label, values in variant_points(variant):
+                problems += check_overrides(algo, {**base, **values},
+                                            f"{where}.{_variant_kind(variant)}", label)
+    if not suite.include_base and not suite.variants:
+        problems.append(("include_base", "false with no variants leaves nothing to run"))
+    return problems
+
+
+def _variant_kind(variant: Variant) -> str:
+    return "overrides" if variant.overrides is not None else "grid" if variant.grid else "random"
+
+
+def _unknown(error: UnknownNameError) -> str:
+    hint = f"; did you mean {', '.join(error.suggestions)}?" if error.suggestions else ""
+    return f"unknown {error.kind} {error.name!r}{hint} (see `python -m benchmark list`)"
+
+
+def check_overrides(
+    algorithm: str, overrides: Mapping[str, Any], where: str, label: str = ""
+) -> list[tuple[str, str]]:
+    """Problems with an override set for `algorithm`, as (key path, message) pairs."""
+    entry = get_algorithm(algorithm)
+    suffix = f" (for {algorithm}{', ' + label if label else ''})"
+    try:
+        entry.make_config(overrides)
+    except ValidationError as error:
+        out = []
+        for e in error.errors():
+            path, message = _describe(e, entry.config_class)
+            out.append((f"{where}.{path}", message + suffix))
+        return out
+    except ValueError as error:
+        return [(where, f"{error}{suffix}")]
+    return []
+
+
+# ----------------------------------------------------------------------------------------------
+# Variant expansion (used by the plan and by validation)
+
+
+def variant_points(variant: Variant) -> list[tuple[str, dict[str, Any]]]:
+    """(label, overrides) for each configuration a variant stands for."""
+    if variant.overrides is not None:
+        return [(variant.name, dict(variant.overrides))]
+    if variant.grid is not None:
+        keys = list(variant.grid)
+        points = []
+        for values in itertools.product(*(variant.grid[k] for k in keys)):
+            point = dict(zip(keys, values, strict=True))
+            points.append((f"{variant.name}[{_label(point)}]", point))
+        return points
+    assert variant.random is not None
+    rng = np.random.default_rng(variant.random.seed)
+    points = []
+    for _ in range(variant.random.samples):
+        point = {key: _draw(dist, rng) for key, dist in variant.random.space.items()}
+        points.append((f"{variant.name}[{_label(point)}]", point))
+    return points
+
+
+def _draw(dist: Distribution, rng: np.random.Generator) -> Any:
+    if isinstance(dist, Choice):
+        return dist.choice[int(rng.integers(len(dist.choice)))]
+    if isinstance(dist, Uniform):
+        return float(rng.uniform(*dist.uniform))
+    if isinstance(dist, LogUniform):
+        low, high = dist.log_uniform
+        return float(math.exp(rng.uniform(math.log(low), math.log(high))))
+    low, high = dist.int_uniform
+    return int(rng.integers(low, high + 1))
+
+
+def _label(point: Mapping[str, Any]) -> str:
+    def show(v: Any) -> str:
+        return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+    return ",".join(f"{k}={show(v)}" for k, v in point.items())
+

@@ -1,0 +1,84 @@
+"""What a task is: a gymnasium env factory plus the metadata the harness and reports need.
+
+The env contract every task keeps (tests check it per task family):
+- `make_env()` returns a fresh `gymnasium.Env` with a Box observation and a Box action space.
+- Episodes end by truncation at `horizon` steps (a time limit is never reported as `terminated`).
+- `env.reset(seed=s)` alone determines the initial state: two resets with the same seed, on the same
+  env or on two fresh envs, give the same observation. The harness relies on this to resume a run at
+  an episode boundary without pickling the simulator.
+- `info["success"]` (bool or 0/1), where the task has a notion of success.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal
+
+import gymnasium as gym
+
+
+@dataclass(frozen=True)
+class Score:
+    """How a run's evaluation result maps to a normalised score in [0, 1] (roughly).
+
+    `kind="return"`: (return - low) / (high - low), with low a random policy's return and high the
+    best achievable (or an expert's). `kind="success"`: the success rate, low 0 and high 1.
+    """
+
+    kind: Literal["return", "success"]
+    low: float = 0.0
+    high: float = 1.0
+    source: str = ""
+    """Where low and high come from (a paper, a measurement in this repository, the reward's bound)."""
+
+    def normalise(self, episode_return: float, success: float) -> float:
+        value = success if self.kind == "success" else episode_return
+        return (value - self.low) / (self.high - self.low)
+
+
+@dataclass(frozen=True)
+class Reference:
+    """A published number to draw beside ours."""
+
+    source: str
+    """Paper or repository, e.g. 'ReSkill (Rana et al., CoRL 2022), Fig. 4'."""
+    algorithm: str
+    """Registry name of the algorithm the number is for."""
+    metric: Literal["return", "success"]
+    value: float
+    env_steps: int | None = None
+    """The budget at which it was read, where the source says."""
+    note: str = ""
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """A registered task."""
+
+    name: str
+    """Registry name, `<family>/<task>`, e.g. `gym/Pendulum-v1`, `metaworld/reach-v3`."""
+    make_env: Callable[[], gym.Env]
+    """Builds a fresh env (see the module docstring for the contract)."""
+    horizon: int
+    """Episode length at which the env truncates."""
+    score: Score | None
+    """Normalisation; None where nothing honest is known (reports then show raw returns)."""
+    description: str = ""
+    data_family: str | None = None
+    """The demonstration-data family whose skills this task uses (skill-based algorithms), if any."""
+    references: tuple[Reference, ...] = field(default_factory=tuple)
+    version: str = "1"
+    """Bumped whenever the task's dynamics, reward or observation change (enters the run hash)."""
+
+    def metadata(self) -> dict[str, object]:
+        """The JSON-friendly part, for `benchmark list` and provenance."""
+        return {
+            "name": self.name,
+            "horizon": self.horizon,
+            "score": None if self.score is None else vars(self.score),
+            "data_family": self.data_family,
+            "version": self.version,
+            "references": [vars(r) for r in self.references],
+            "description": self.description,
+        }
