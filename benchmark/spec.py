@@ -318,6 +318,8 @@ def _check_names_and_overrides(suite: Suite) -> list[tuple[str, str]]:
         if names.count(variant.name) > 1:
             problems.append((f"{where}.name", f"variant name {variant.name!r} is used twice"))
         targets = variant.algorithms if variant.algorithms is not None else list(suite.algorithms)
+        if not targets:
+            problems.append((f"{where}.algorithms", "an empty list applies the variant to nothing"))
         for j, algo in enumerate(targets):
             if algo not in suite.algorithms:
                 close = difflib.get_close_matches(algo, list(suite.algorithms), n=3, cutoff=0.5)

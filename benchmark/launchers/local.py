@@ -49,9 +49,10 @@ def default_workers() -> int:
     return os.cpu_count() or 1
 
 
-def threads_per_worker(workers: int) -> int:
-    """Torch intra-op threads per run, so that runs do not oversubscribe the cores."""
-    return max(1, default_workers() // workers)
+TORCH_THREADS = 1
+"""Torch intra-op threads of every run. One: the small networks of these methods gain little from
+more, runs do not oversubscribe the cores, and a run's numbers do not depend on `--workers`
+(float reductions can differ with the thread count)."""
 
 
 class _StopSignal:
@@ -109,7 +110,7 @@ def launch(
 def _launch_here(
     cells: Sequence[Cell], results: Path, keep: bool, display: Display, summary: Summary
 ) -> None:
-    torch.set_num_threads(threads_per_worker(1))
+    torch.set_num_threads(TORCH_THREADS)
     with _StopSignal(display.stopping) as stop:
         for cell in cells:
             if stop.requested:
@@ -170,7 +171,7 @@ def _launch_pool(
         max_workers=workers,
         mp_context=context,
         initializer=_init_worker,
-        initargs=(progress_queue, stop_event, threads_per_worker(workers)),
+        initargs=(progress_queue, stop_event, TORCH_THREADS),
     )
 
     def request_stop() -> None:

@@ -1,0 +1,61 @@
+"""The command line: help, list, and the README's worked example of an external algorithm."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from benchmark.__main__ import main
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.parametrize("command", [["--help"], ["run", "--help"], ["list", "--help"]])
+def test_help(command, capsys):
+    with pytest.raises(SystemExit) as exited:
+        main(command)
+    assert exited.value.code == 0
+    assert "usage:" in capsys.readouterr().out
+
+
+def test_list_shows_algorithm_configs_and_task_metadata(capsys):
+    assert main(["list", "--json"]) == 0
+    listing = json.loads(capsys.readouterr().out)
+    sac = listing["algorithms"]["sac"]["config"]
+    assert sac["gamma"]["default"] == 0.99 and sac["gamma"]["doc"]
+    assert all(field["doc"] for field in sac.values()), "every config field documents itself"
+    assert listing["tasks"]["gym/Pendulum-v1"]["horizon"] == 200
+    assert listing["tasks"]["metaworld/reach-v3"]["score"]["kind"] == "success"
+    assert main(["list"]) == 0
+    text = capsys.readouterr().out
+    assert "algorithm sac:" in text and "batch_size: int = 256" in text
+    assert "task metaworld/reach-v3: horizon 500" in text
+
+
+def test_workers_must_be_positive(tmp_path, capsys):
+    assert main(["run", "suites/smoke.yaml", "--workers", "0"]) == 2
+    assert "--workers" in capsys.readouterr().err
+
+
+def test_external_algorithm_from_entry_point_runs_from_a_suite(tmp_path):
+    """The README's "Adding an algorithm" example: installed with `pip install -e examples/hillclimb`
+    (the README's test command does), found through the `benchmark.algorithms` entry point."""
+    names = [ep.name for ep in importlib.metadata.entry_points(group="benchmark.algorithms")]
+    assert "hillclimb" in names, "install the example first: pip install -e examples/hillclimb"
+    results = tmp_path / "results"
+    out = subprocess.run(
+        [sys.executable, "-m", "benchmark", "run", str(REPO / "examples/hillclimb/suite.yaml"),
+         "--results", str(results), "--workers", "1"],
+        capture_output=True, text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(REPO)},
+    )
+    assert out.returncode == 0, out.stderr
+    [folder] = [p for p in results.iterdir() if p.is_dir()]
+    assert folder.name.startswith("hillclimb-gym_Pendulum-v1-s0-")
+    assert (folder / "done.json").exists()
+    assert len((folder / "evals.csv").read_text().splitlines()) == 1 + 3  # steps 0, 1000, 2000

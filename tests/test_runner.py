@@ -1,0 +1,225 @@
+"""The reproducibility promises of the runner: same seed → same evaluation rows; a run killed with
+SIGKILL resumes to the same rows; a finished suite does no work; failures are recorded and the rest
+of the suite goes on; corrupt checkpoints are detected."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from algorithms.base import Algorithm, AlgorithmConfig, FunctionPolicy, Policy, TrainContext
+from algorithms.registry import ALGORITHMS, register_algorithm
+from benchmark.__main__ import main
+from benchmark.plan import expand
+from benchmark.runner import run_cell
+from benchmark.spec import load_suite
+from benchmark.store import RunFolder
+from tests.conftest import small_suite
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def eval_table(folder: Path) -> list[str]:
+    """evals.csv without its wall_time column (the only column that measures the machine)."""
+    lines = (folder / "evals.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    keep = [i for i, name in enumerate(header) if name != "wall_time"]
+    return [",".join(line.split(",")[i] for i in keep) for line in lines]
+
+
+def only_run(results: Path) -> Path:
+    [folder] = [p for p in results.iterdir() if p.is_dir()]
+    return folder
+
+
+class NaNConfig(AlgorithmConfig):
+    fail_at: int = 300
+    """Env step at which the loss turns NaN."""
+
+
+if "test_nan" not in ALGORITHMS:
+    @register_algorithm("test_nan")
+    class NaNAlgorithm(Algorithm):
+        """Acts at random and logs a NaN loss at `fail_at` (tests failure recording)."""
+
+        config_class = NaNConfig
+
+        def train(self, ctx: TrainContext) -> None:
+            while not ctx.done:
+                ctx.env.reset()
+                done = False
+                while not done and not ctx.done:
+                    *_, terminated, truncated, _ = ctx.env.step(ctx.env.action_space.sample())
+                    done = terminated or truncated
+                    loss = float("nan") if ctx.steps >= self.config.fail_at else 1.0
+                    ctx.log({"loss": loss})
+
+        def eval_policy(self) -> Policy:
+            return FunctionPolicy(lambda obs: np.zeros(self.action_space.shape, np.float32))
+
+        def state_dict(self) -> dict[str, Any]:
+            return {}
+
+        def load_state_dict(self, state: Mapping[str, Any]) -> None:
+            pass
+
+
+def test_same_seed_same_evaluation_rows(write_suite, tmp_path):
+    path = write_suite(small_suite())
+    for name in ("a", "b"):
+        assert main(["run", str(path), "--results", str(tmp_path / name), "--workers", "1"]) == 0
+    first, second = only_run(tmp_path / "a"), only_run(tmp_path / "b")
+    assert eval_table(first) == eval_table(second)
+    assert len(eval_table(first)) == 1 + 4  # header + steps 0, 200, 400, 600
+    # and a different seed gives different rows (the check above can fail)
+    other = write_suite(small_suite(seeds=[1]), "other.yaml")
+    assert main(["run", str(other), "--results", str(tmp_path / "c"), "--workers", "1"]) == 0
+    assert eval_table(only_run(tmp_path / "c")) != eval_table(first)
+
+
+def test_run_folder_contents(write_suite, tmp_path):
+    path = write_suite(small_suite())
+    assert main(["run", str(path), "--results", str(tmp_path / "r"), "--workers", "1"]) == 0
+    folder = only_run(tmp_path / "r")
+    run = RunFolder(folder)
+    assert run.read_config()["algorithm_config"]["batch_size"] == 32
+    provenance = json.loads(run.provenance.read_text())
+    session = provenance["sessions"][0]
+    assert {"git", "packages", "python", "platform", "seed", "config_hash"} <= set(session)
+    assert session["packages"]["torch"].startswith("2.")
+    assert session["config_hash"] == folder.name.rsplit("-", 1)[1]
+    header = run.evals.read_text().splitlines()[0].split(",")
+    assert header[:4] == ["step", "return", "return_std", "success"] and "wall_time" in header
+    assert run.diagnostics.exists() and run.diagnostics.read_text().strip()
+    assert any(run.tensorboard.iterdir())
+    done = json.loads(run.done.read_text())
+    assert done["steps"] == 600 and done["evaluations"] == 4
+    assert not run.checkpoint.exists()  # not kept by default
+
+
+def test_second_run_of_finished_suite_does_no_work(write_suite, tmp_path, capsys):
+    path = write_suite(small_suite())
+    results = tmp_path / "r"
+    assert main(["run", str(path), "--results", str(results), "--workers", "1"]) == 0
+    folder = only_run(results)
+    before = {p: p.stat().st_mtime_ns for p in folder.rglob("*")}
+    capsys.readouterr()
+    assert main(["run", str(path), "--results", str(results), "--workers", "1"]) == 0
+    assert "1/1 cells done (1 were done already)" in capsys.readouterr().out
+    assert {p: p.stat().st_mtime_ns for p in folder.rglob("*")} == before
+
+
+def test_stop_request_checkpoints_and_resume_matches(write_suite, tmp_path):
+    suite = load_suite(write_suite(small_suite(budget=1000)))
+    [cell] = expand(suite)
+    full = run_cell(cell.resolved, tmp_path / "full" / cell.folder_name)
+    assert full.status == "done"
+
+    resets = {"n": 0}
+
+    def stop_after_three_resets() -> bool:
+        resets["n"] += 1
+        return resets["n"] > 3
+
+    folder = tmp_path / "resumed" / cell.folder_name
+    first = run_cell(cell.resolved, folder, should_stop=stop_after_three_resets)
+    assert first.status == "interrupted" and first.steps == 600
+    assert RunFolder(folder).load_checkpoint()["harness"]["steps"] == 600
+    second = run_cell(cell.resolved, folder)
+    assert second.status == "done"
+    assert eval_table(folder) == eval_table(full.folder)
+    sessions = json.loads(RunFolder(folder).provenance.read_text())["sessions"]
+    assert [s["resumed_at_step"] for s in sessions] == [0, 600]
+
+
+def _checkpoint_step(folder: Path) -> int:
+    try:
+        header = (folder / "checkpoint.pt").open("rb").readline()
+        return int(json.loads(header)["step"])
+    except (OSError, ValueError, KeyError):
+        return 0
+
+
+def test_sigkill_mid_run_resumes_to_identical_rows(write_suite, tmp_path):
+    path = write_suite(small_suite(budget=2000, eval={"interval": 400, "episodes": 2},
+                                   checkpoint={"interval": 200}))
+    command = [sys.executable, "-m", "benchmark", "run", str(path), "--workers", "1"]
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    subprocess.run([*command, "--results", str(tmp_path / "full")], check=True, env=env,
+                   capture_output=True, timeout=600)
+
+    results = tmp_path / "killed"
+    process = subprocess.Popen([*command, "--results", str(results)], env=env,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 300
+    folder = None
+    while time.monotonic() < deadline:
+        folders = [p for p in results.glob("*") if p.is_dir()] if results.exists() else []
+        if folders and _checkpoint_step(folders[0]) >= 800:
+            folder = folders[0]
+            break
+        time.sleep(0.05)
+    process.send_signal(signal.SIGKILL)
+    process.wait(timeout=30)
+    assert folder is not None, "no checkpoint appeared in time"
+    assert not (folder / "done.json").exists(), "the run finished before it could be killed"
+
+    subprocess.run([*command, "--results", str(results)], check=True, env=env,
+                   capture_output=True, timeout=600)
+    assert (folder / "done.json").exists()
+    assert eval_table(folder) == eval_table(only_run(tmp_path / "full"))
+    sessions = json.loads((folder / "provenance.json").read_text())["sessions"]
+    assert len(sessions) == 2 and sessions[1]["resumed_at_step"] >= 800
+
+
+def test_failed_run_is_recorded_and_the_suite_goes_on(write_suite, tmp_path, capsys):
+    suite = small_suite(algorithms={"sac": small_suite()["algorithms"]["sac"], "test_nan": {}})
+    results = tmp_path / "r"
+    assert main(["run", str(write_suite(suite)), "--results", str(results), "--workers", "1"]) == 1
+    folders = {p.name.split("-")[0]: p for p in results.iterdir() if p.is_dir()}
+    assert (folders["sac"] / "done.json").exists()
+    failed = json.loads((folders["test_nan"] / "failed.json").read_text())
+    assert "NonFiniteMetric" in failed["reason"] and "'loss'" in failed["reason"]
+    assert failed["step"] == 300
+    assert "failed" in capsys.readouterr().err
+
+
+def test_corrupt_checkpoint_is_detected_not_used(write_suite, tmp_path):
+    suite = load_suite(write_suite(small_suite(budget=1000)))
+    [cell] = expand(suite)
+    folder = tmp_path / cell.folder_name
+    calls = {"n": 0}
+
+    def stop_soon() -> bool:
+        calls["n"] += 1
+        return calls["n"] > 2
+
+    assert run_cell(cell.resolved, folder, should_stop=stop_soon).status == "interrupted"
+    checkpoint = folder / "checkpoint.pt"
+    data = bytearray(checkpoint.read_bytes())
+    data[-100] ^= 0xFF  # flip one byte of the payload
+    checkpoint.write_bytes(bytes(data))
+    result = run_cell(cell.resolved, folder)
+    assert result.status == "failed" and "CorruptCheckpoint" in result.reason
+    assert not (folder / "done.json").exists()
+
+
+@pytest.mark.parametrize("workers", [2])
+def test_pool_gives_the_same_rows_as_in_process(write_suite, tmp_path, workers):
+    path = write_suite(small_suite(seeds=[0, 1]))
+    assert main(["run", str(path), "--results", str(tmp_path / "pool"),
+                 "--workers", str(workers)]) == 0
+    assert main(["run", str(path), "--results", str(tmp_path / "here"), "--workers", "1"]) == 0
+    for folder in (tmp_path / "pool").iterdir():
+        if folder.is_dir():
+            assert eval_table(folder) == eval_table(tmp_path / "here" / folder.name)
