@@ -1,12 +1,12 @@
 """The contract between the harness and an algorithm.
 
-An algorithm is a class with a typed config (`config_class`), built once per run from the config, the
-env's spaces, the seed and the device. The harness then calls `train(ctx)`, which runs the whole
+An algorithm is a class with a typed config (`config_class`), built once per run from the config,
+the env's spaces, the seed and the device. The harness then calls `train(ctx)`, which runs the whole
 training loop against `ctx.env`, an env that counts every step against the run's budget.
 
 The harness owns evaluation and checkpoints, so every algorithm is measured the same way:
-- Evaluation: every `eval.interval` env steps the harness takes `eval_policy()` and runs it on its own,
-  separately seeded eval envs. The algorithm never sees the eval envs.
+- Evaluation: every `eval.interval` env steps the harness takes `eval_policy()` and runs it on its
+  own,   separately seeded eval envs. The algorithm never sees the eval envs.
 - Checkpoints: the harness may checkpoint whenever the algorithm calls `ctx.env.reset()` (and only
   then), by calling `state_dict()`. To resume, it builds the algorithm anew, calls `load_state_dict`
   and then `train(ctx)` again, whose first env call is `reset()`, returning the same observation as
@@ -56,12 +56,21 @@ class Policy(Protocol):
 class TrainContext(Protocol):
     """What the harness hands to `Algorithm.train`."""
 
-    env: gym.Env
-    """The training env. Counts steps; `reset()` is seeded by the harness (pass no seed)."""
-    seed: int
-    device: torch.device
-    budget: int
-    """Env steps this run may take in all."""
+    @property
+    def env(self) -> gym.Env:
+        """The training env. Counts steps; `reset()` is seeded by the harness (pass no seed)."""
+        ...
+
+    @property
+    def seed(self) -> int: ...
+
+    @property
+    def device(self) -> torch.device: ...
+
+    @property
+    def budget(self) -> int:
+        """Env steps this run may take in all."""
+        ...
 
     @property
     def steps(self) -> int:

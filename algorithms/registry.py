@@ -45,7 +45,7 @@ class AlgorithmEntry:
     def make_config(self, overrides: Mapping[str, Any], task: str | None = None) -> AlgorithmConfig:
         """Defaults < task defaults < preset, then `overrides` (which may not touch the preset).
 
-        Raises pydantic's ValidationError for unknown or ill-typed keys, ValueError for a preset key.
+        Raises pydantic's ValidationError (unknown or ill-typed keys), ValueError (a preset key).
         """
         clash = sorted(set(overrides) & set(self.preset))
         if clash:
@@ -71,9 +71,9 @@ _builtins_loaded = False
 def _load_builtins() -> None:
     global _builtins_loaded
     if not _builtins_loaded:
-        _builtins_loaded = True
         for module in _BUILTIN_MODULES:
             import_module(module)
+        _builtins_loaded = True  # only once all imported: a failed import is retried, not hidden
 
 
 def register_algorithm(

@@ -39,15 +39,29 @@ def _parser() -> argparse.ArgumentParser:
         "validated first; a bad one exits 2 having written nothing.",
     )
     run.add_argument("suite", type=Path, help="suite YAML file, e.g. suites/smoke.yaml")
-    run.add_argument("--results", type=Path, default=None,
-                     help="results folder (default: results/<suite name>)")
-    run.add_argument("--workers", type=int, default=None,
-                     help="parallel runs (default: the number of cores); 1 runs in this process")
-    run.add_argument("--set", dest="set_values", action="append", default=[], metavar="KEY=VALUE",
-                     help="override a suite key, e.g. --set budget=2000 "
-                     "--set algorithms.sac.batch_size=64 (VALUE is YAML); repeatable")
-    run.add_argument("--dry-run", action="store_true",
-                     help="validate and list the cells without running anything")
+    run.add_argument(
+        "--results", type=Path, default=None, help="results folder (default: results/<suite name>)"
+    )
+    run.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="parallel runs (default: the number of cores); 1 runs in this process",
+    )
+    run.add_argument(
+        "--set",
+        dest="set_values",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a suite key, e.g. --set budget=2000 "
+        "--set algorithms.sac.batch_size=64 (VALUE is YAML); repeatable",
+    )
+    run.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="validate and list the cells without running anything",
+    )
     run.set_defaults(handler=_cmd_run)
 
     show = commands.add_parser(
@@ -56,8 +70,13 @@ def _parser() -> argparse.ArgumentParser:
         description="Show every registered algorithm with its config fields and defaults, and "
         "every task with its metadata.",
     )
-    show.add_argument("what", nargs="?", choices=["algorithms", "tasks"], default=None,
-                      help="only algorithms or only tasks")
+    show.add_argument(
+        "what",
+        nargs="?",
+        choices=["algorithms", "tasks"],
+        default=None,
+        help="only algorithms or only tasks",
+    )
     show.add_argument("--json", action="store_true", help="machine-readable output")
     show.set_defaults(handler=_cmd_list)
     return parser
@@ -85,25 +104,37 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"{len(cells)} cells; results would go to {results}")
         return EXIT_OK
     results.mkdir(parents=True, exist_ok=True)
-    write_json(results / "suite.json", {
-        "suite": suite.model_dump(mode="json"),
-        "source": str(args.suite),
-        "set": args.set_values,
-        "cells": [
-            {"folder": c.folder_name, "run_id": c.run_id, "algorithm": c.algorithm,
-             "task": c.task, "seed": c.seed, "variant": c.variant}
-            for c in cells
-        ],
-    })
-    summary = launch(cells, results, workers=args.workers,
-                     keep_checkpoint=suite.checkpoint.keep)
+    write_json(
+        results / "suite.json",
+        {
+            "suite": suite.model_dump(mode="json"),
+            "source": str(args.suite),
+            "set": args.set_values,
+            "cells": [
+                {
+                    "folder": c.folder_name,
+                    "run_id": c.run_id,
+                    "algorithm": c.algorithm,
+                    "task": c.task,
+                    "seed": c.seed,
+                    "variant": c.variant,
+                }
+                for c in cells
+            ],
+        },
+    )
+    summary = launch(cells, results, workers=args.workers, keep_checkpoint=suite.checkpoint.keep)
     done = summary.count("done") + summary.count("skipped")
-    print(f"{done}/{len(cells)} cells done ({summary.count('skipped')} were done already), "
-          f"{summary.count('failed')} failed, {summary.count('interrupted')} interrupted; "
-          f"results in {results}")
+    print(
+        f"{done}/{len(cells)} cells done ({summary.count('skipped')} were done already), "
+        f"{summary.count('failed')} failed, {summary.count('interrupted')} interrupted; "
+        f"results in {results}"
+    )
     for cell, result in summary.failed:
-        print(f"  failed: {cell.folder_name}: {result.reason} (see {result.folder}/failed.json)",
-              file=sys.stderr)
+        print(
+            f"  failed: {cell.folder_name}: {result.reason} (see {result.folder}/failed.json)",
+            file=sys.stderr,
+        )
     if summary.interrupted:
         print("interrupted: run the same command again to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -146,12 +177,17 @@ def _cmd_list(args: argparse.Namespace) -> int:
             print(f"    {field_name}: {f['type']} = {f['default']!r}{fixed}  {f['doc']}")
     for name, meta in listing.get("tasks", {}).items():
         score = meta["score"]
-        shown = "raw return" if score is None else (
-            f"{score['kind']} [{score['low']:g}, {score['high']:g}]")
-        print(f"task {name}: horizon {meta['horizon']}, score {shown}"
-              + (f", skills from {meta['data_family']}" if meta["data_family"] else ""))
-    print("(any gymnasium env id is also a task as gym/<id>)"
-          if args.what in (None, "tasks") else "", end="\n" if args.what in (None, "tasks") else "")
+        shown = (
+            "raw return"
+            if score is None
+            else (f"{score['kind']} [{score['low']:g}, {score['high']:g}]")
+        )
+        print(
+            f"task {name}: horizon {meta['horizon']}, score {shown}"
+            + (f", skills from {meta['data_family']}" if meta["data_family"] else "")
+        )
+    if "tasks" in listing:
+        print("(any gymnasium env id with a time limit is also a task: gym/<id>)")
     return EXIT_OK
 
 

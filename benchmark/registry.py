@@ -1,7 +1,7 @@
 """A small named registry with entry-point discovery and did-you-mean suggestions.
 
-Two registries use it: algorithms (`algorithms.registry`) and tasks (`benchmark.tasks`). Entries come
-from decorators inside this project and from the entry-point groups `benchmark.algorithms` and
+Two registries use it: algorithms (`algorithms.registry`) and tasks (`benchmark.tasks`). Entries
+come from decorators inside this project and from the entry-point groups `benchmark.algorithms` and
 `benchmark.tasks` of installed packages: an entry point names a module (or an object in it) whose
 import registers its entries.
 """
@@ -83,7 +83,7 @@ class Registry(Generic[T]):
             return False
         try:
             self.get(name)
-        except UnknownNameError:
+        except (UnknownNameError, ValueError):  # unknown, or a resolver refused the name
             return False
         return True
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
 import torch
 
 from algorithms.base import Algorithm
@@ -68,7 +69,9 @@ def run_cell(
     run.path.mkdir(parents=True, exist_ok=True)
     if run.config.exists():
         if run.read_config() != dict(resolved):
-            raise RuntimeError(f"{run.config} holds a different config than this cell; not touching it")
+            raise RuntimeError(
+                f"{run.config} holds a different config than this cell; not touching it"
+            )
     else:
         run.write_config(resolved)
     session = _Session(resolved, run, progress, should_stop)
@@ -134,9 +137,12 @@ class _Session:
         seed_everything(self.seed)
         self.env = BudgetEnv(task.make_env(), self.budget, self.seed)
         self.eval_env = task.make_env()
-        self.algo = entry.cls(
-            config, self.env.observation_space, self.env.action_space, self.seed, device
-        )
+        obs_space, act_space = self.env.observation_space, self.env.action_space
+        if not (isinstance(obs_space, gym.spaces.Box) and isinstance(act_space, gym.spaces.Box)):
+            raise TypeError(
+                f"task {task.name!r} must have Box spaces, has {obs_space}, {act_space}"
+            )
+        self.algo = entry.cls(config, obs_space, act_space, self.seed, device)
         checkpoint = self.run.load_checkpoint()
         if checkpoint is not None:
             self._restore(checkpoint)
@@ -157,14 +163,16 @@ class _Session:
         finally:
             self._close_logs()
         last = self.evals[-1]
-        self.run.mark_done({
-            "steps": self.env.steps,
-            "episodes": self.env.episodes,
-            "evaluations": len(self.evals),
-            "final_return": last["return"],
-            "final_success": last["success"],
-            "wall_time": self.wall_time(),
-        })
+        self.run.mark_done(
+            {
+                "steps": self.env.steps,
+                "episodes": self.env.episodes,
+                "evaluations": len(self.evals),
+                "final_return": last["return"],
+                "final_success": last["success"],
+                "wall_time": self.wall_time(),
+            }
+        )
         if not keep_checkpoint and self.run.checkpoint.exists():
             self.run.checkpoint.unlink()
 
@@ -174,15 +182,18 @@ class _Session:
         if steps % self.eval_interval == 0 or steps == self.budget:
             self._evaluate()
         now = time.monotonic()
-        if self.progress is not None and (now - self.last_progress >= PROGRESS_PERIOD_S
-                                          or steps == self.budget):
+        if self.progress is not None and (
+            now - self.last_progress >= PROGRESS_PERIOD_S or steps == self.budget
+        ):
             self.last_progress = now
-            self.progress({
-                "event": "progress",
-                "steps": steps,
-                "budget": self.budget,
-                "steps_per_s": (steps - self.start_steps) / max(now - self.started, 1e-9),
-            })
+            self.progress(
+                {
+                    "event": "progress",
+                    "steps": steps,
+                    "budget": self.budget,
+                    "steps_per_s": (steps - self.start_steps) / max(now - self.started, 1e-9),
+                }
+            )
 
     def _before_reset(self) -> None:
         assert self.env is not None
@@ -198,8 +209,10 @@ class _Session:
 
     def _evaluate(self) -> None:
         assert self.algo is not None
-        row = {"step": self.steps, **evaluate(self.algo.eval_policy(), self.eval_env,
-                                               self.eval_episodes, self.seed)}
+        row = {
+            "step": self.steps,
+            **evaluate(self.algo.eval_policy(), self.eval_env, self.eval_episodes, self.seed),
+        }
         row["wall_time"] = self.wall_time()
         if self.tb is not None:
             for key in ("return", "success", "episode_length"):
@@ -217,11 +230,13 @@ class _Session:
             "evals": self.evals,
             "wall_time": self.wall_time(),
             "diagnostics_bytes": self.run.diagnostics.stat().st_size
-            if self.run.diagnostics.exists() else 0,
+            if self.run.diagnostics.exists()
+            else 0,
             "rng": get_rng_states(),
         }
-        self.run.save_checkpoint({"algorithm": self.algo.state_dict(), "harness": harness},
-                                 step=self.env.steps)
+        self.run.save_checkpoint(
+            {"algorithm": self.algo.state_dict(), "harness": harness}, step=self.env.steps
+        )
         self.last_checkpoint_step = self.env.steps
 
     def _restore(self, checkpoint: Mapping[str, Any]) -> None:
@@ -240,11 +255,19 @@ class _Session:
 
     def _record_provenance(self, session: dict[str, Any]) -> None:
         path = self.run.provenance
-        record = read_json(path) if path.exists() else {
-            "run_id": session["run_id"], "config_hash": session["config_hash"],
-            "seeds": {"run": self.seed, "derivation": "numpy SeedSequence([run, stream, index])"},
-            "sessions": [],
-        }
+        record = (
+            read_json(path)
+            if path.exists()
+            else {
+                "run_id": session["run_id"],
+                "config_hash": session["config_hash"],
+                "seeds": {
+                    "run": self.seed,
+                    "derivation": "numpy SeedSequence([run, stream, index])",
+                },
+                "sessions": [],
+            }
+        )
         record["sessions"].append({**session, "resumed_at_step": self.steps})
         write_json(path, record)
 

@@ -1,11 +1,11 @@
 """The results store: one folder per run, every write atomic (write a temp file, then rename).
 
     results/<suite>/<run-dir>/
-        config.yaml        the resolved cell: algorithm, full algorithm config, task, seed, budget, eval
+        config.yaml        the resolved cell: algorithm and full config, task, seed, budget, eval
         provenance.json    git SHA and dirty flag, versions, Python, platform, seeds, config hash
-        evals.csv          step,return,return_std,success,episode_length,wall_time (one row per eval)
+        evals.csv          step,return,return_std,success,episode_length,wall_time (a row per eval)
         diagnostics.jsonl  training diagnostics, one JSON object per logged step
-        tb/                the same diagnostics as TensorBoard events (when tensorboard is installed)
+        tb/                the same diagnostics as TensorBoard events (if tensorboard is installed)
         checkpoint.pt      the latest resume point (self-verifying: a header with its sha256)
         failed.json        why the last attempt failed (removed when a retry succeeds)
         done.json          written last: the run is finished and is never rerun
@@ -70,7 +70,9 @@ def format_eval_rows(rows: Sequence[Mapping[str, float]]) -> str:
     writer.writeheader()
     for row in rows:
         # repr-exact floats: two identical runs give byte-identical files
-        writer.writerow({k: repr(row[k]) if isinstance(row[k], float) else row[k] for k in EVAL_COLUMNS})
+        writer.writerow(
+            {k: repr(row[k]) if isinstance(row[k], float) else row[k] for k in EVAL_COLUMNS}
+        )
     return out.getvalue()
 
 
@@ -123,7 +125,7 @@ class RunFolder:
         atomic_write_bytes(self.checkpoint, json.dumps(header).encode() + b"\n" + payload)
 
     def load_checkpoint(self) -> dict[str, Any] | None:
-        """The latest checkpoint, None if there is none; `CorruptCheckpoint` if it fails its hash."""
+        """The latest checkpoint (None if none); `CorruptCheckpoint` if it fails its hash."""
         if not self.checkpoint.exists():
             return None
         raw = self.checkpoint.read_bytes()

@@ -29,8 +29,9 @@ class Display:
 
     def __enter__(self) -> Display:
         if self.console.is_terminal:
-            self._live = Live(self._render(), console=self.console, refresh_per_second=4,
-                              transient=False)
+            self._live = Live(
+                self._render(), console=self.console, refresh_per_second=4, transient=False
+            )
             self._live.__enter__()
         return self
 
@@ -83,8 +84,10 @@ class Display:
 
     def _header(self) -> Text:
         done = self.counts["done"] + self.counts["skipped"]
-        text = (f"cells {done}/{self.total} done ({self.counts['skipped']} earlier), "
-                f"{len(self.running)} running, {self.counts['failed']} failed")
+        text = (
+            f"cells {done}/{self.total} done ({self.counts['skipped']} earlier), "
+            f"{len(self.running)} running, {self.counts['failed']} failed"
+        )
         if self.counts["interrupted"]:
             text += f", {self.counts['interrupted']} interrupted"
         if self.stop_requested:

@@ -9,6 +9,7 @@ With `workers=1` the runs go in this process (no pool), with the same stop behav
 
 from __future__ import annotations
 
+import functools
 import multiprocessing
 import os
 import queue
@@ -121,7 +122,7 @@ def _launch_here(
             result = run_cell(
                 cell.resolved,
                 cell.folder(results),
-                progress=lambda msg, name=name: display.update(name, msg),
+                progress=functools.partial(display.update, name),
                 should_stop=lambda: stop.requested,
                 keep_checkpoint=keep,
             )

@@ -9,7 +9,7 @@ from __future__ import annotations
 from benchmark.registry import Registry, import_module
 from benchmark.tasks.base import Reference, Score, TaskSpec
 
-__all__ = ["Reference", "Score", "TaskSpec", "TASKS", "get_task", "register_task", "task_names"]
+__all__ = ["TASKS", "Reference", "Score", "TaskSpec", "get_task", "register_task", "task_names"]
 
 TASKS: Registry[TaskSpec] = Registry("task", "benchmark.tasks")
 
@@ -17,6 +17,7 @@ TASKS: Registry[TaskSpec] = Registry("task", "benchmark.tasks")
 _BUILTIN_FAMILIES = (
     "benchmark.tasks.gym_tasks",
     "benchmark.tasks.metaworld_tasks",
+    "benchmark.tasks.reskill",
 )
 _builtins_loaded = False
 
@@ -24,9 +25,9 @@ _builtins_loaded = False
 def _load_builtins() -> None:
     global _builtins_loaded
     if not _builtins_loaded:
-        _builtins_loaded = True
         for module in _BUILTIN_FAMILIES:
             import_module(module)
+        _builtins_loaded = True  # only once all imported: a failed import is retried, not hidden
 
 
 def register_task(spec: TaskSpec) -> TaskSpec:

@@ -30,7 +30,7 @@ class Score:
     low: float = 0.0
     high: float = 1.0
     source: str = ""
-    """Where low and high come from (a paper, a measurement in this repository, the reward's bound)."""
+    """Where low and high come from (a paper, a measurement here, the reward's bound)."""
 
     def normalise(self, episode_return: float, success: float) -> float:
         value = success if self.kind == "success" else episode_return
@@ -66,7 +66,7 @@ class TaskSpec:
     """Normalisation; None where nothing honest is known (reports then show raw returns)."""
     description: str = ""
     data_family: str | None = None
-    """The demonstration-data family whose skills this task uses (skill-based algorithms), if any."""
+    """The demonstration-data family whose skills this task uses (skill methods), if any."""
     references: tuple[Reference, ...] = field(default_factory=tuple)
     version: str = "1"
     """Bumped whenever the task's dynamics, reward or observation change (enters the run hash)."""
