@@ -45,8 +45,10 @@ class SuiteError(ValueError):
     def __init__(self, source: str, problems: Sequence[tuple[str, str]]) -> None:
         self.source = source
         self.problems = list(problems)
-        lines = [f"{source}: {path}: {message}" if path else f"{source}: {message}"
-                 for path, message in self.problems]
+        lines = [
+            f"{source}: {path}: {message}" if path else f"{source}: {message}"
+            for path, message in self.problems
+        ]
         super().__init__("\n".join(lines))
 
 
@@ -145,8 +147,10 @@ class Suite(_Strict):
     @model_validator(mode="before")
     @classmethod
     def _expand_seed_count(cls, data: Any) -> Any:
-        if isinstance(data, dict) and isinstance(data.get("seeds"), int) and not isinstance(
-            data.get("seeds"), bool
+        if (
+            isinstance(data, dict)
+            and isinstance(data.get("seeds"), int)
+            and not isinstance(data.get("seeds"), bool)
         ):
             count = data["seeds"]
             if count <= 0:
@@ -165,7 +169,9 @@ def parse_set(assignments: Sequence[str]) -> list[tuple[list[str], Any]]:
     for text in assignments:
         key, sep, value = text.partition("=")
         if not sep or not key or any(not part for part in key.split(".")):
-            raise SuiteError("--set", [(text, "expected KEY=VALUE with a dotted KEY, e.g. budget=2000")])
+            raise SuiteError(
+                "--set", [(text, "expected KEY=VALUE with a dotted KEY, e.g. budget=2000")]
+            )
         try:
             parsed.append((key.split("."), yaml.safe_load(value)))
         except yaml.YAMLError as error:
@@ -173,7 +179,9 @@ def parse_set(assignments: Sequence[str]) -> list[tuple[list[str], Any]]:
     return parsed
 
 
-def apply_set(raw: dict[str, Any], assignments: Sequence[tuple[list[str], Any]], source: str) -> None:
+def apply_set(
+    raw: dict[str, Any], assignments: Sequence[tuple[list[str], Any]], source: str
+) -> None:
     """Set each key path in the raw suite mapping (creating mappings; numeric parts index lists)."""
     for path, value in assignments:
         node: Any = raw
@@ -195,7 +203,9 @@ def apply_set(raw: dict[str, Any], assignments: Sequence[tuple[list[str], Any]],
                         node[part] = {}
                     node = node[part]
             else:
-                raise SuiteError(source, [(where, f"cannot set a key inside a {type(node).__name__} (--set)")])
+                raise SuiteError(
+                    source, [(where, f"cannot set a key inside a {type(node).__name__} (--set)")]
+                )
 
 
 def read_suite_file(path: Path) -> dict[str, Any]:
@@ -212,7 +222,9 @@ def read_suite_file(path: Path) -> dict[str, Any]:
     except yaml.YAMLError as error:
         raise SuiteError(source, [("", f"not valid YAML: {error}")]) from None
     if not isinstance(raw, dict):
-        raise SuiteError(source, [("", f"expected a mapping at the top level, got {type(raw).__name__}")])
+        raise SuiteError(
+            source, [("", f"expected a mapping at the top level, got {type(raw).__name__}")]
+        )
     return raw
 
 
@@ -253,13 +265,18 @@ def _describe(error: Mapping[str, Any], model: type[BaseModel] | None) -> tuple[
     if error["type"] == "extra_forbidden":
         fields = _fields_at(model, loc[:-1])
         close = difflib.get_close_matches(str(loc[-1]), fields, n=3, cutoff=0.5)
-        hint = f"; did you mean {', '.join(close)}?" if close else (
-            f"; valid keys: {', '.join(fields)}" if fields else "")
+        hint = (
+            f"; did you mean {', '.join(close)}?"
+            if close
+            else (f"; valid keys: {', '.join(fields)}" if fields else "")
+        )
         return path, f"unknown key{hint}"
     if error["type"] == "missing":
         return path, "required key is missing"
     got = error.get("input")
-    shown = repr(got) if not isinstance(got, dict | list) or len(repr(got)) < 60 else type(got).__name__
+    shown = (
+        repr(got) if not isinstance(got, dict | list) or len(repr(got)) < 60 else type(got).__name__
+    )
     return path, f"{error['msg']} (got {shown})"
 
 
@@ -323,14 +340,18 @@ def _check_names_and_overrides(suite: Suite) -> list[tuple[str, str]]:
         for j, algo in enumerate(targets):
             if algo not in suite.algorithms:
                 close = difflib.get_close_matches(algo, list(suite.algorithms), n=3, cutoff=0.5)
-                hint = f"; did you mean {', '.join(close)}?" if close else ""
-                problems.append((f"{where}.algorithms[{j}]",
-                                 f"{algo!r} is not one of this suite's algorithms{hint}"))
+                problems.append(
+                    (
+                        f"{where}.algorithms[{j}]",
+                        f"{algo!r} is not one of this suite's algorithms{did_you_mean(close)}",
+                    )
+                )
         for algo in (t for t in targets if t in known):
             base = suite.algorithms[algo]
             for label, values in variant_points(variant):
-                problems += check_overrides(algo, {**base, **values},
-                                            f"{where}.{_variant_kind(variant)}", label)
+                problems += check_overrides(
+                    algo, {**base, **values}, f"{where}.{_variant_kind(variant)}", label
+                )
     if not suite.include_base and not suite.variants:
         problems.append(("include_base", "false with no variants leaves nothing to run"))
     return problems
@@ -340,8 +361,12 @@ def _variant_kind(variant: Variant) -> str:
     return "overrides" if variant.overrides is not None else "grid" if variant.grid else "random"
 
 
+def did_you_mean(options: Sequence[str]) -> str:
+    return f"; did you mean {', '.join(repr(o) for o in options)}?" if options else ""
+
+
 def _unknown(error: UnknownNameError) -> str:
-    hint = f"; did you mean {', '.join(error.suggestions)}?" if error.suggestions else ""
+    hint = did_you_mean(error.suggestions)
     return f"unknown {error.kind} {error.name!r}{hint} (see `python -m benchmark list`)"
 
 
@@ -405,4 +430,3 @@ def _label(point: Mapping[str, Any]) -> str:
         return f"{v:.4g}" if isinstance(v, float) else str(v)
 
     return ",".join(f"{k}={show(v)}" for k, v in point.items())
-

@@ -10,13 +10,14 @@ from typing import Any
 import pytest
 import yaml
 
-# One torch thread in tests: same numbers whatever the machine's core count, and no oversubscription.
+# One torch thread in tests: the same numbers whatever the core count, and no oversubscription.
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 SMALL_SAC = {
     "learning_starts": 200,
     "batch_size": 32,
     "hidden_sizes": [32, 32],
+    "log_interval": 50,
 }
 
 
