@@ -99,5 +99,6 @@ def verify(folder: Path) -> None:
             raise CorruptArtifact(f"{folder}: {name} is missing; delete the folder to rebuild it")
         if file_sha256(path) != expected:
             raise CorruptArtifact(
-                f"{folder}: {name} does not match its manifest hash; delete the folder to rebuild it"
+                f"{folder}: {name} does not match its manifest hash; "
+                "delete the folder to rebuild it"
             )

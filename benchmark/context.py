@@ -78,9 +78,7 @@ class RunContext:
         self._log_sink = log_sink
 
     @classmethod
-    def standalone(
-        cls, env: gym.Env, seed: int, budget: int, device: str = "cpu"
-    ) -> RunContext:
+    def standalone(cls, env: gym.Env, seed: int, budget: int, device: str = "cpu") -> RunContext:
         """A context without a harness (unit tests, benchmarks): no evaluation, no checkpoints."""
         return cls(BudgetEnv(env, budget, seed), seed, torch.device(device))
 
@@ -100,6 +98,8 @@ class RunContext:
         values = {key: float(value) for key, value in metrics.items()}
         for key, value in values.items():
             if not math.isfinite(value):
-                raise NonFiniteMetric(f"training diagnostic {key!r} is {value} at env step {self.steps}")
+                raise NonFiniteMetric(
+                    f"training diagnostic {key!r} is {value} at env step {self.steps}"
+                )
         if self._log_sink is not None:
             self._log_sink(self.steps, values)

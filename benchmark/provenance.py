@@ -15,8 +15,17 @@ import torch
 
 # Packages whose versions can change results; recorded when installed.
 TRACKED_PACKAGES = (
-    "skillbench", "torch", "numpy", "gymnasium", "mujoco", "metaworld", "robosuite",
-    "gymnasium-robotics", "pydantic", "stable-baselines3", "ray",
+    "skillbench",
+    "torch",
+    "numpy",
+    "gymnasium",
+    "mujoco",
+    "metaworld",
+    "robosuite",
+    "gymnasium-robotics",
+    "pydantic",
+    "stable-baselines3",
+    "ray",
 )
 
 REPO_ROOT = Path(__file__).resolve().parent.parent

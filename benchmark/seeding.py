@@ -1,4 +1,4 @@
-"""Seeds and RNG states: derive independent streams from a run seed; save and restore global RNGs."""
+"""Seeds and RNG states: independent streams derived from a run seed; global RNG save/restore."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import torch
 
-# Seed streams derived from the run seed, so train resets, eval resets and the algorithm never share.
+# Seed streams derived from the run seed: train resets, eval resets and the algorithm never share.
 TRAIN_RESET_STREAM = 1
 EVAL_RESET_STREAM = 2
 

@@ -44,15 +44,27 @@ def test_workers_must_be_positive(tmp_path, capsys):
 
 
 def test_external_algorithm_from_entry_point_runs_from_a_suite(tmp_path):
-    """The README's "Adding an algorithm" example: installed with `pip install -e examples/hillclimb`
+    """The README's "Adding an algorithm" example, installed by `pip install -e examples/hillclimb`
     (the README's test command does), found through the `benchmark.algorithms` entry point."""
     names = [ep.name for ep in importlib.metadata.entry_points(group="benchmark.algorithms")]
     assert "hillclimb" in names, "install the example first: pip install -e examples/hillclimb"
     results = tmp_path / "results"
     out = subprocess.run(
-        [sys.executable, "-m", "benchmark", "run", str(REPO / "examples/hillclimb/suite.yaml"),
-         "--results", str(results), "--workers", "1"],
-        capture_output=True, text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(REPO)},
+        [
+            sys.executable,
+            "-m",
+            "benchmark",
+            "run",
+            str(REPO / "examples/hillclimb/suite.yaml"),
+            "--results",
+            str(results),
+            "--workers",
+            "1",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
     )
     assert out.returncode == 0, out.stderr
     [folder] = [p for p in results.iterdir() if p.is_dir()]

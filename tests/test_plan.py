@@ -15,44 +15,70 @@ def test_product_of_tasks_algorithms_seeds():
     cells = cells_of(tasks=["gym/Pendulum-v1", "metaworld/reach-v3"], seeds=3)
     assert len(cells) == 2 * 1 * 3
     assert {(c.task, c.seed) for c in cells} == {
-        (t, s) for t in ("gym/Pendulum-v1", "metaworld/reach-v3") for s in (0, 1, 2)}
+        (t, s) for t in ("gym/Pendulum-v1", "metaworld/reach-v3") for s in (0, 1, 2)
+    }
     assert all(c.variant == BASE_VARIANT for c in cells)
 
 
 def test_overrides_layer_defaults_suite_and_variant():
     cells = cells_of(variants=[{"name": "big", "overrides": {"batch_size": 512}}])
     by_variant = {c.variant: c.resolved["algorithm_config"] for c in cells}
-    assert by_variant["base"]["batch_size"] == 32           # suite override
-    assert by_variant["big"]["batch_size"] == 512           # variant override on top
-    assert by_variant["big"]["learning_starts"] == 200      # suite override kept
-    assert by_variant["big"]["gamma"] == 0.99               # published default
+    assert by_variant["base"]["batch_size"] == 32  # suite override
+    assert by_variant["big"]["batch_size"] == 512  # variant override on top
+    assert by_variant["big"]["learning_starts"] == 200  # suite override kept
+    assert by_variant["big"]["gamma"] == 0.99  # published default
 
 
 def test_grid_sweep_is_the_full_product():
-    cells = cells_of(variants=[{"name": "g", "grid": {"tau": [0.01, 0.02], "batch_size": [8, 16, 32]}}])
+    cells = cells_of(
+        variants=[{"name": "g", "grid": {"tau": [0.01, 0.02], "batch_size": [8, 16, 32]}}]
+    )
     sweep = [c for c in cells if c.variant.startswith("g[")]
     assert len(sweep) == 6
-    assert {(c.resolved["algorithm_config"]["tau"], c.resolved["algorithm_config"]["batch_size"])
-            for c in sweep} == {(t, b) for t in (0.01, 0.02) for b in (8, 16, 32)}
+    assert {
+        (c.resolved["algorithm_config"]["tau"], c.resolved["algorithm_config"]["batch_size"])
+        for c in sweep
+    } == {(t, b) for t in (0.01, 0.02) for b in (8, 16, 32)}
     assert "g[tau=0.01,batch_size=8]" in {c.variant for c in sweep}
 
 
 def test_random_sweep_is_seeded_and_within_bounds():
-    variant = {"name": "r", "random": {"samples": 5, "seed": 3, "space": {
-        "tau": {"log_uniform": [1e-3, 1e-1]}, "batch_size": {"choice": [16, 32]},
-        "learning_starts": {"int_uniform": [10, 20]}}}}
-    first = [c.resolved["algorithm_config"] for c in cells_of(variants=[variant], include_base=False)]
-    again = [c.resolved["algorithm_config"] for c in cells_of(variants=[variant], include_base=False)]
+    variant = {
+        "name": "r",
+        "random": {
+            "samples": 5,
+            "seed": 3,
+            "space": {
+                "tau": {"log_uniform": [1e-3, 1e-1]},
+                "batch_size": {"choice": [16, 32]},
+                "learning_starts": {"int_uniform": [10, 20]},
+            },
+        },
+    }
+    first = [
+        c.resolved["algorithm_config"] for c in cells_of(variants=[variant], include_base=False)
+    ]
+    again = [
+        c.resolved["algorithm_config"] for c in cells_of(variants=[variant], include_base=False)
+    ]
     assert first == again and len(first) == 5
-    assert all(1e-3 <= c["tau"] <= 1e-1 and c["batch_size"] in (16, 32)
-               and 10 <= c["learning_starts"] <= 20 for c in first)
+    assert all(
+        1e-3 <= c["tau"] <= 1e-1
+        and c["batch_size"] in (16, 32)
+        and 10 <= c["learning_starts"] <= 20
+        for c in first
+    )
     other = dict(variant, random={**variant["random"], "seed": 4})
-    assert [c.resolved["algorithm_config"] for c in cells_of(variants=[other], include_base=False)] != first
+    assert [
+        c.resolved["algorithm_config"] for c in cells_of(variants=[other], include_base=False)
+    ] != first
 
 
 def test_variant_restricted_to_some_algorithms():
-    cells = cells_of(variants=[{"name": "v", "algorithms": ["sac"], "overrides": {"tau": 0.01}}],
-                     include_base=False)
+    cells = cells_of(
+        variants=[{"name": "v", "algorithms": ["sac"], "overrides": {"tau": 0.01}}],
+        include_base=False,
+    )
     assert [c.variant for c in cells] == ["v"]
 
 

@@ -48,6 +48,7 @@ class NaNConfig(AlgorithmConfig):
 
 
 if "test_nan" not in ALGORITHMS:
+
     @register_algorithm("test_nan")
     class NaNAlgorithm(Algorithm):
         """Acts at random and logs a NaN loss at `fail_at` (tests failure recording)."""
@@ -151,16 +152,28 @@ def _checkpoint_step(folder: Path) -> int:
 
 
 def test_sigkill_mid_run_resumes_to_identical_rows(write_suite, tmp_path):
-    path = write_suite(small_suite(budget=2000, eval={"interval": 400, "episodes": 2},
-                                   checkpoint={"interval": 200}))
+    path = write_suite(
+        small_suite(
+            budget=2000, eval={"interval": 400, "episodes": 2}, checkpoint={"interval": 200}
+        )
+    )
     command = [sys.executable, "-m", "benchmark", "run", str(path), "--workers", "1"]
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    subprocess.run([*command, "--results", str(tmp_path / "full")], check=True, env=env,
-                   capture_output=True, timeout=600)
+    subprocess.run(
+        [*command, "--results", str(tmp_path / "full")],
+        check=True,
+        env=env,
+        capture_output=True,
+        timeout=600,
+    )
 
     results = tmp_path / "killed"
-    process = subprocess.Popen([*command, "--results", str(results)], env=env,
-                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    process = subprocess.Popen(
+        [*command, "--results", str(results)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.monotonic() + 300
     folder = None
     while time.monotonic() < deadline:
@@ -174,8 +187,9 @@ def test_sigkill_mid_run_resumes_to_identical_rows(write_suite, tmp_path):
     assert folder is not None, "no checkpoint appeared in time"
     assert not (folder / "done.json").exists(), "the run finished before it could be killed"
 
-    subprocess.run([*command, "--results", str(results)], check=True, env=env,
-                   capture_output=True, timeout=600)
+    subprocess.run(
+        [*command, "--results", str(results)], check=True, env=env, capture_output=True, timeout=600
+    )
     assert (folder / "done.json").exists()
     assert eval_table(folder) == eval_table(only_run(tmp_path / "full"))
     sessions = json.loads((folder / "provenance.json").read_text())["sessions"]
@@ -217,8 +231,10 @@ def test_corrupt_checkpoint_is_detected_not_used(write_suite, tmp_path):
 @pytest.mark.parametrize("workers", [2])
 def test_pool_gives_the_same_rows_as_in_process(write_suite, tmp_path, workers):
     path = write_suite(small_suite(seeds=[0, 1]))
-    assert main(["run", str(path), "--results", str(tmp_path / "pool"),
-                 "--workers", str(workers)]) == 0
+    assert (
+        main(["run", str(path), "--results", str(tmp_path / "pool"), "--workers", str(workers)])
+        == 0
+    )
     assert main(["run", str(path), "--results", str(tmp_path / "here"), "--workers", "1"]) == 0
     for folder in (tmp_path / "pool").iterdir():
         if folder.is_dir():

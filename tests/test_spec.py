@@ -29,17 +29,17 @@ def test_valid_suite_loads(write_suite):
 
 
 def test_missing_file(tmp_path):
-    [(path, message)] = problems_of(tmp_path / "nope.yaml")
+    [(_, message)] = problems_of(tmp_path / "nope.yaml")
     assert "no such file" in message
 
 
 def test_yaml_syntax_error(write_suite):
-    [(path, message)] = problems_of(write_suite("tasks: [gym/Pendulum-v1\nbudget: 3\n"))
+    [(_, message)] = problems_of(write_suite("tasks: [gym/Pendulum-v1\nbudget: 3\n"))
     assert "not valid YAML" in message
 
 
 def test_top_level_not_a_mapping(write_suite):
-    [(path, message)] = problems_of(write_suite("- a\n- b\n"))
+    [(_, message)] = problems_of(write_suite("- a\n- b\n"))
     assert "mapping" in message
 
 
@@ -91,7 +91,7 @@ def test_unknown_top_level_key_suggests(write_suite):
 
 
 def test_bad_eval_settings(write_suite):
-    [(path, message)] = problems_of(write_suite(small_suite(eval={"interval": 0})))
+    [(path, _message)] = problems_of(write_suite(small_suite(eval={"interval": 0})))
     assert path == "eval.interval"
 
 
@@ -148,12 +148,31 @@ def test_cli_bad_suite_exits_2_and_writes_nothing(write_suite, tmp_path, capsys)
 
 # -- fuzzing: whatever the file holds, validation either raises SuiteError or gives a plan -------
 
-_scalars = st.one_of(st.none(), st.booleans(), st.integers(-3, 10**6), st.floats(allow_nan=True),
-                     st.text(max_size=8))
-_values = st.recursive(_scalars, lambda inner: st.lists(inner, max_size=3)
-                       | st.dictionaries(st.text(max_size=6), inner, max_size=3), max_leaves=8)
-_keys = st.sampled_from(["name", "tasks", "algorithms", "seeds", "budget", "eval", "variants",
-                         "checkpoint", "include_base", "device", "bogus"])
+_scalars = st.one_of(
+    st.none(), st.booleans(), st.integers(-3, 10**6), st.floats(allow_nan=True), st.text(max_size=8)
+)
+_values = st.recursive(
+    _scalars,
+    lambda inner: (
+        st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=6), inner, max_size=3)
+    ),
+    max_leaves=8,
+)
+_keys = st.sampled_from(
+    [
+        "name",
+        "tasks",
+        "algorithms",
+        "seeds",
+        "budget",
+        "eval",
+        "variants",
+        "checkpoint",
+        "include_base",
+        "device",
+        "bogus",
+    ]
+)
 
 
 @st.composite
@@ -165,13 +184,25 @@ def fuzzed_suites(draw):
         if choice == 0:
             suite.pop(key, None)
         elif key == "algorithms" and choice == 1:
-            suite[key] = {"sac": draw(st.dictionaries(
-                st.sampled_from(["gamma", "batch_size", "tau", "hidden_sizes", "x"]), _values,
-                max_size=2))}
+            suite[key] = {
+                "sac": draw(
+                    st.dictionaries(
+                        st.sampled_from(["gamma", "batch_size", "tau", "hidden_sizes", "x"]),
+                        _values,
+                        max_size=2,
+                    )
+                )
+            }
         elif key == "variants" and choice == 1:
-            suite[key] = [draw(st.dictionaries(
-                st.sampled_from(["name", "overrides", "grid", "random", "algorithms"]), _values,
-                max_size=3))]
+            suite[key] = [
+                draw(
+                    st.dictionaries(
+                        st.sampled_from(["name", "overrides", "grid", "random", "algorithms"]),
+                        _values,
+                        max_size=3,
+                    )
+                )
+            ]
         else:
             suite[key] = draw(_values)
     return suite

@@ -62,8 +62,12 @@ class HillClimb(Algorithm):
         return FunctionPolicy(lambda obs: self._act(weights, obs))
 
     def state_dict(self) -> dict[str, Any]:
-        return {"best": self.best, "best_return": self.best_return,
-                "noise_std": self.noise_std, "rng": self.rng.bit_generator.state}
+        return {
+            "best": self.best,
+            "best_return": self.best_return,
+            "noise_std": self.noise_std,
+            "rng": self.rng.bit_generator.state,
+        }
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         self.best = np.array(state["best"])
