@@ -1,4 +1,4 @@
-"""Command line: `python -m benchmark {run,list} ...` (see `--help` of each)."""
+"""Command line: `python -m benchmark {run,list,dataset} ...` (see `--help` of each)."""
 
 from __future__ import annotations
 
@@ -58,6 +58,13 @@ def _parser() -> argparse.ArgumentParser:
         "--set algorithms.sac.batch_size=64 (VALUE is YAML); repeatable",
     )
     run.add_argument(
+        "--launcher",
+        choices=["local", "ray"],
+        default="local",
+        help="local: a process pool on this machine (default); ray: one Ray task per run, on "
+        "the cluster at RAY_ADDRESS or a local one (needs the 'ray' extra)",
+    )
+    run.add_argument(
         "--dry-run",
         action="store_true",
         help="validate and list the cells without running anything",
@@ -79,6 +86,10 @@ def _parser() -> argparse.ArgumentParser:
     )
     show.add_argument("--json", action="store_true", help="machine-readable output")
     show.set_defaults(handler=_cmd_list)
+
+    from benchmark.tasks.reskill.cli import add_dataset_command
+
+    add_dataset_command(commands)
     return parser
 
 
@@ -123,7 +134,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
             ],
         },
     )
-    summary = launch(cells, results, workers=args.workers, keep_checkpoint=suite.checkpoint.keep)
+    if args.launcher == "ray":
+        from benchmark.launchers.display import Display
+        from benchmark.launchers.ray_launcher import launch_ray
+
+        summary = launch_ray(cells, results, suite.checkpoint.keep, Display(len(cells)))
+    else:
+        summary = launch(
+            cells, results, workers=args.workers, keep_checkpoint=suite.checkpoint.keep
+        )
     done = summary.count("done") + summary.count("skipped")
     print(
         f"{done}/{len(cells)} cells done ({summary.count('skipped')} were done already), "

@@ -81,6 +81,21 @@ class _StopSignal:
         self._on_first()
 
 
+def skip_finished(
+    cells: Sequence[Cell], results: Path, summary: Summary, display: Display
+) -> list[Cell]:
+    """Record finished cells as skipped; return the others (the work left)."""
+    todo = []
+    for cell in cells:
+        folder = cell.folder(results)
+        if RunFolder(folder).is_done():
+            summary.results.append((cell, RunResult(folder, "skipped")))
+            display.finished(cell.folder_name, "skipped")
+        else:
+            todo.append(cell)
+    return todo
+
+
 def launch(
     cells: Sequence[Cell],
     results: Path,
@@ -92,14 +107,7 @@ def launch(
     workers = max(1, min(workers or default_workers(), max(len(cells), 1)))
     display = display or Display(len(cells))
     summary = Summary()
-    todo = []
-    for cell in cells:
-        folder = cell.folder(results)
-        if (folder / "done.json").exists():
-            summary.results.append((cell, RunResult(folder, "skipped")))
-            display.finished(cell.folder_name, "skipped")
-        else:
-            todo.append(cell)
+    todo = skip_finished(cells, results, summary, display)
     with display:
         if workers == 1:
             _launch_here(todo, results, keep_checkpoint, display, summary)

@@ -1,0 +1,141 @@
+"""The Ray launcher (`benchmark run --launcher ray`): one remote task per run, past one machine.
+
+It joins the cluster at `RAY_ADDRESS` when that is set, and otherwise starts a local one with a CPU
+per core. Each run is a task needing one CPU; a task whose worker is lost is retried (up to
+`MAX_RETRIES` times) and resumes from the run's last checkpoint, as any resumed run does, so the
+results folder must be on a filesystem every node sees. Ctrl-C behaves as with the local launcher:
+once asks every run to checkpoint at its next episode start and stop, twice cancels at once.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from benchmark.launchers.display import Display
+from benchmark.launchers.local import (
+    TORCH_THREADS,
+    Summary,
+    _StopSignal,
+    default_workers,
+    skip_finished,
+)
+from benchmark.plan import Cell
+from benchmark.runner import RunResult, run_cell
+from benchmark.store import RunFolder
+
+MAX_RETRIES = 3
+
+
+def _remote_run(
+    resolved: dict[str, Any], folder: str, name: str, keep: bool, progress: Any, stop: Any
+) -> RunResult:
+    """Runs on a Ray worker."""
+    import ray
+    import torch
+
+    torch.set_num_threads(TORCH_THREADS)
+    if ray.get(stop.is_set.remote()):
+        return RunResult(Path(folder), "interrupted")
+    progress.put_nowait((name, {"event": "started"}))
+    return run_cell(
+        resolved,
+        Path(folder),
+        progress=lambda msg: progress.put_nowait((name, dict(msg))),
+        should_stop=lambda: bool(ray.get(stop.is_set.remote())),
+        keep_checkpoint=keep,
+    )
+
+
+class _StopFlag:
+    """A tiny actor every run asks at each episode start whether to stop."""
+
+    def __init__(self) -> None:
+        self.flag = False
+
+    def set(self) -> None:
+        self.flag = True
+
+    def is_set(self) -> bool:
+        return self.flag
+
+
+def launch_ray(
+    cells: Sequence[Cell], results: Path, keep_checkpoint: bool, display: Display
+) -> Summary:
+    try:
+        import ray
+        from ray.util.queue import Empty, Queue
+    except ImportError:
+        raise RuntimeError("the Ray launcher needs ray: pip install -e '.[ray]'") from None
+
+    summary = Summary()
+    results = results.resolve()
+    todo = skip_finished(cells, results, summary, display)
+    if not todo:  # nothing to do: no cluster to start
+        return summary
+    started_here = not ray.is_initialized()
+    if started_here:
+        address = os.environ.get("RAY_ADDRESS")
+        ray.init(
+            address=address or None,
+            num_cpus=None if address else default_workers(),
+            include_dashboard=False,
+            log_to_driver=False,
+            # workers import this project from the same checkout (a shared filesystem on clusters)
+            runtime_env={"env_vars": {"PYTHONPATH": str(Path(__file__).resolve().parents[2])}},
+        )
+    progress = Queue()
+    stop: Any = ray.remote(num_cpus=0)(_StopFlag).remote()
+
+    def request_stop() -> None:
+        stop.set.remote()
+        display.stopping()
+
+    remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(_remote_run)
+    pending: dict[Any, Cell] = {}
+    try:
+        with display, _StopSignal(request_stop) as signal_:
+            for cell in todo:
+                ref = remote.remote(
+                    cell.resolved,
+                    str(cell.folder(results)),
+                    cell.folder_name,
+                    keep_checkpoint,
+                    progress,
+                    stop,
+                )
+                pending[ref] = cell
+            while pending:
+                ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.2)
+                while True:
+                    try:
+                        name, message = progress.get_nowait()
+                    except Empty:
+                        break
+                    if message.get("event") == "started":
+                        display.started(name)
+                    else:
+                        display.update(name, message)
+                for ref in ready:
+                    cell = pending.pop(ref)
+                    try:
+                        result = ray.get(ref)
+                    except Exception as error:  # retries exhausted, or the task was cancelled
+                        reason = f"ray task lost: {type(error).__name__}: {error}"
+                        result = RunResult(cell.folder(results), "failed", 0, reason)
+                        RunFolder(result.folder).mark_failed(reason, "", 0)
+                    summary.results.append((cell, result))
+                    display.finished(cell.folder_name, result.status, result.reason)
+            summary.interrupted = signal_.requested
+    except KeyboardInterrupt:
+        summary.interrupted = True
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
+    finally:
+        if started_here:
+            ray.shutdown()
+    return summary
