@@ -1,4 +1,4 @@
-"""Command line: `python -m benchmark {run,list,dataset} ...` (see `--help` of each)."""
+"""Command line: `python -m benchmark {run,list,report,dataset} ...` (see `--help` of each)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,6 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
-
-from benchmark.spec import SuiteError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -87,8 +85,10 @@ def _parser() -> argparse.ArgumentParser:
     show.add_argument("--json", action="store_true", help="machine-readable output")
     show.set_defaults(handler=_cmd_list)
 
+    from benchmark.report.cli import add_report_command
     from benchmark.tasks.reskill.cli import add_dataset_command
 
+    add_report_command(commands)
     add_dataset_command(commands)
     return parser
 
@@ -96,7 +96,7 @@ def _parser() -> argparse.ArgumentParser:
 def _cmd_run(args: argparse.Namespace) -> int:
     from benchmark.launchers.local import launch
     from benchmark.plan import expand
-    from benchmark.spec import load_suite
+    from benchmark.spec import SuiteError, load_suite
     from benchmark.store import write_json
 
     if args.workers is not None and args.workers < 1:

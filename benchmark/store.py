@@ -26,7 +26,6 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import torch
 import yaml
 
 EVAL_COLUMNS = ("step", "return", "return_std", "success", "episode_length", "wall_time")
@@ -113,6 +112,8 @@ class RunFolder:
 
     def save_checkpoint(self, state: Mapping[str, Any], step: int) -> None:
         """One file, one rename: a JSON header line with the payload's sha256, then the payload."""
+        import torch  # here, not at the top: listing and reporting need no torch
+
         buffer = io.BytesIO()
         torch.save(dict(state), buffer)
         payload = buffer.getvalue()
@@ -141,6 +142,8 @@ class RunFolder:
                 f"{self.checkpoint} is corrupt (its content does not match its header's sha256); "
                 "delete it to restart this run from scratch"
             )
+        import torch
+
         state: dict[str, Any] = torch.load(io.BytesIO(payload), weights_only=False)
         return state
 

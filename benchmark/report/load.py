@@ -1,0 +1,294 @@
+"""Loading a results folder: `suite.json` plus the run folders it lists, as one table of cells.
+
+Every cell `suite.json` lists gets a status, so that the report can name what it does not show:
+
+- `done`: the folder has `done.json`;
+- `failed`: the folder has `failed.json` (its reason is kept);
+- `unfinished`: the folder exists but has neither (an interrupted or still-running run);
+- `missing`: no folder at all (never started, or deleted).
+
+Only `done` runs enter scores and aggregates; the others are listed in the provenance section.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import yaml
+
+from benchmark.store import RunFolder, read_eval_rows
+from benchmark.tasks.base import Reference, Score, TaskSpec
+
+BASE_VARIANT = "base"
+STATUSES = ("done", "failed", "unfinished", "missing")
+
+TaskLookup = Callable[[str], TaskSpec]
+"""Task name → TaskSpec (by default `benchmark.tasks.get_task`); may raise for unknown names."""
+
+
+class ResultsError(ValueError):
+    """A results folder the report cannot read (no or malformed suite.json)."""
+
+
+@dataclass(frozen=True)
+class VariantInfo:
+    """What a cell's variant label stands for."""
+
+    label: str
+    """`base`, an ablation's name, or a sweep point `name[key=value,...]`."""
+    name: str
+    """The suite's variant name (`base` for the base)."""
+    kind: str
+    """`base`, `overrides` (an ablation), `grid` or `random` (sweep points)."""
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def is_sweep(self) -> bool:
+        return self.kind in ("grid", "random")
+
+
+@dataclass(frozen=True)
+class TaskInfo:
+    """The task metadata the report uses."""
+
+    name: str
+    score: Score | None
+    references: tuple[Reference, ...] = ()
+    note: str = ""
+    """Why the score is raw, if it is (no normalisation known, or the task is unknown here)."""
+
+    @property
+    def normalised(self) -> bool:
+        return self.score is not None
+
+
+@dataclass
+class CellRecord:
+    """One cell of the suite and what its run folder holds."""
+
+    folder: str
+    run_id: str
+    algorithm: str
+    task: str
+    seed: int
+    variant: str
+    status: str
+    reason: str = ""
+    """failed.json's reason (failed cells), or what is wrong with the folder."""
+    steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    returns: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    successes: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    config: dict[str, Any] = field(default_factory=dict)
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def method(self) -> str:
+        """The label of the algorithm-and-variant the run belongs to (`sac`, `sac:small_batch`)."""
+        return method_label(self.algorithm, self.variant)
+
+    @property
+    def last_step(self) -> int | None:
+        return int(self.steps[-1]) if len(self.steps) else None
+
+    @property
+    def budget(self) -> int | None:
+        value = self.config.get("budget")
+        return int(value) if value is not None else None
+
+
+def method_label(algorithm: str, variant: str) -> str:
+    """`algorithm` for the base variant, `algorithm:variant` otherwise."""
+    return algorithm if variant == BASE_VARIANT else f"{algorithm}:{variant}"
+
+
+@dataclass
+class Results:
+    """A loaded results folder."""
+
+    path: Path
+    suite: dict[str, Any]
+    """The validated suite as `run` wrote it into suite.json."""
+    source: str
+    set_values: list[str]
+    cells: list[CellRecord]
+    tasks: dict[str, TaskInfo]
+    variants: dict[str, VariantInfo]
+    """Variant label → what it stands for (every label any cell uses)."""
+
+    @property
+    def name(self) -> str:
+        return str(self.suite.get("name") or self.path.name)
+
+    def by_status(self, status: str) -> list[CellRecord]:
+        return [c for c in self.cells if c.status == status]
+
+    def eval_table(self) -> pd.DataFrame:
+        """The tidy table: one row per evaluation of every run that has any (all statuses)."""
+        frames = []
+        for cell in self.cells:
+            if not len(cell.steps):
+                continue
+            frames.append(
+                pd.DataFrame(
+                    {
+                        "method": cell.method,
+                        "algorithm": cell.algorithm,
+                        "variant": cell.variant,
+                        "task": cell.task,
+                        "seed": cell.seed,
+                        "status": cell.status,
+                        "step": cell.steps,
+                        "return": cell.returns,
+                        "success": cell.successes,
+                    }
+                )
+            )
+        if not frames:
+            columns = ["method", "algorithm", "variant", "task", "seed", "status", "step"]
+            return pd.DataFrame(columns=[*columns, "return", "success"])
+        return pd.concat(frames, ignore_index=True)
+
+
+def _default_lookup(name: str) -> TaskSpec:
+    from benchmark.tasks import get_task
+
+    return get_task(name)
+
+
+def task_info(name: str, lookup: TaskLookup) -> TaskInfo:
+    """The metadata of one task; an unknown task gets raw returns and a note saying why."""
+    try:
+        spec = lookup(name)
+    except Exception as error:  # unknown here, or its family cannot load: report raw returns
+        return TaskInfo(name, None, (), f"task metadata unavailable ({error}); raw return")
+    note = "" if spec.score is not None else "no normalisation known for this task; raw return"
+    return TaskInfo(name, spec.score, tuple(spec.references), note)
+
+
+def variant_table(suite: Mapping[str, Any]) -> dict[str, VariantInfo]:
+    """Every variant label the suite's cells can carry, from the suite's own variant specs."""
+    from benchmark.spec import Variant, variant_points
+
+    table = {BASE_VARIANT: VariantInfo(BASE_VARIANT, BASE_VARIANT, BASE_VARIANT)}
+    for raw in suite.get("variants") or []:
+        variant = Variant.model_validate(raw)
+        kind = (
+            "overrides"
+            if variant.overrides is not None
+            else "grid"
+            if variant.grid is not None
+            else "random"
+        )
+        for label, overrides in variant_points(variant):
+            table[label] = VariantInfo(label, variant.name, kind, dict(overrides))
+    return table
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    value = yaml.load(path.read_text(), Loader=loader)
+    return dict(value) if isinstance(value, dict) else {}
+
+
+def _load_cell(results: Path, entry: Mapping[str, Any]) -> CellRecord:
+    cell = CellRecord(
+        folder=str(entry["folder"]),
+        run_id=str(entry.get("run_id", "")),
+        algorithm=str(entry["algorithm"]),
+        task=str(entry["task"]),
+        seed=int(entry["seed"]),
+        variant=str(entry.get("variant", BASE_VARIANT)),
+        status="missing",
+    )
+    run = RunFolder(results / cell.folder)
+    if not run.path.is_dir():
+        cell.reason = "no run folder"
+        return cell
+    problems = []
+    if run.config.exists():
+        try:
+            cell.config = _read_yaml(run.config)
+        except (OSError, yaml.YAMLError) as error:
+            problems.append(f"config.yaml unreadable ({error})")
+    if run.provenance.exists():
+        try:
+            cell.provenance = json.loads(run.provenance.read_text())
+        except (OSError, ValueError) as error:
+            problems.append(f"provenance.json unreadable ({error})")
+    if run.evals.exists():
+        try:
+            rows = sorted(read_eval_rows(run.evals), key=lambda r: r["step"])
+            cell.steps = np.array([int(r["step"]) for r in rows], dtype=np.int64)
+            cell.returns = np.array([float(r["return"]) for r in rows])
+            cell.successes = np.array([float(r["success"]) for r in rows])
+        except (OSError, ValueError, KeyError) as error:
+            problems.append(f"evals.csv unreadable ({error})")
+    if run.done.exists():
+        cell.status = "done"
+        if not len(cell.steps):
+            cell.status = "unfinished"
+            problems.append("done.json but no evaluation rows")
+    elif run.failed.exists():
+        cell.status = "failed"
+        try:
+            failure = json.loads(run.failed.read_text())
+            step = failure.get("step")
+            cell.reason = str(failure.get("reason", "no reason recorded"))
+            if step is not None:
+                cell.reason += f" (at step {step})"
+        except (OSError, ValueError):
+            cell.reason = "failed.json unreadable"
+    else:
+        cell.status = "unfinished"
+        last = cell.last_step
+        cell.reason = "no done.json"
+        if last is not None:
+            cell.reason += f"; last evaluation at step {last}"
+    if problems:
+        cell.reason = "; ".join([cell.reason, *problems]) if cell.reason else "; ".join(problems)
+        if cell.status == "done":
+            cell.status = "unfinished"
+    return cell
+
+
+def load_results(results: Path | str, lookup: TaskLookup | None = None) -> Results:
+    """Read `results/suite.json` and every run folder it lists (raises ResultsError without it)."""
+    path = Path(results)
+    manifest = path / "suite.json"
+    if not manifest.is_file():
+        raise ResultsError(
+            f"{path}: no suite.json here; RESULTS must be a folder written by "
+            "`python -m benchmark run` (e.g. results/<suite name>)"
+        )
+    try:
+        data = json.loads(manifest.read_text())
+        suite = dict(data["suite"])
+        entries: Sequence[Mapping[str, Any]] = data["cells"]
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise ResultsError(f"{manifest}: not a suite.json written by `run` ({error})") from None
+    lookup = lookup or _default_lookup
+    cells = [_load_cell(path, entry) for entry in entries]
+    task_names = list(dict.fromkeys([*suite.get("tasks", []), *(c.task for c in cells)]))
+    tasks = {name: task_info(name, lookup) for name in task_names}
+    variants = variant_table(suite)
+    for cell in cells:  # a label the suite does not explain: take its overrides from config.yaml
+        if cell.variant not in variants:
+            overrides = dict(cell.config.get("variant_overrides") or {})
+            kind = "grid" if "[" in cell.variant else "overrides"
+            name = cell.variant.split("[", 1)[0]
+            variants[cell.variant] = VariantInfo(cell.variant, name, kind, overrides)
+    return Results(
+        path=path,
+        suite=suite,
+        source=str(data.get("source", "")),
+        set_values=[str(s) for s in data.get("set", [])],
+        cells=cells,
+        tasks=tasks,
+        variants=variants,
+    )

@@ -1,0 +1,266 @@
+"""The report on synthetic run folders: hand-computed scores and aggregates, statuses, determinism,
+and the `report` command."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+import scipy.stats
+from rliable import metrics
+
+from benchmark.report import ReportOptions, add_report_command, generate_report, load_results
+from benchmark.report import aggregates as agg
+from benchmark.report.synthetic import (
+    SyntheticSuite,
+    SyntheticTask,
+    synthetic_lookup,
+    write_synthetic_results,
+)
+from benchmark.tasks.base import Reference, Score
+
+FAST = {"reps": 300, "profile_reps": 100, "task_reps": 300, "curve_reps": 100}
+
+TASKS = [
+    SyntheticTask(
+        "synthetic/ret",
+        Score("return", -100.0, 0.0),
+        (Reference("Paper (2022), Fig. 1", "sac", "return", -30.0, 9000),),
+    ),
+    SyntheticTask("synthetic/succ", Score("success", 0.0, 1.0)),
+    SyntheticTask("synthetic/raw", None),
+]
+SEEDS = [0, 1, 2, 3]
+
+
+def known_curve(method: str, task: str, seed: int, steps: np.ndarray) -> np.ndarray:
+    """Scores with a different value at every evaluation: the last-K rule is visible."""
+    offset = {"sac": 0.5, "ppo": 0.3, "sac:small": 0.4}.get(method, 0.2)
+    if task == "synthetic/succ":
+        offset /= 2
+    return np.asarray(offset + 0.1 * seed + 0.01 * np.arange(len(steps)), dtype=float)
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    suite = SyntheticSuite(
+        "synth",
+        TASKS,
+        ["sac", "ppo"],
+        SEEDS,
+        known_curve,
+        evaluations=10,
+        variants=[
+            {"name": "small", "algorithms": ["sac"], "overrides": {"batch_size": 64}},
+            {"name": "lr", "algorithms": ["sac"], "grid": {"policy_lr": [1.0e-4, 1.0e-3]}},
+        ],
+        statuses={
+            ("ppo", "synthetic/ret", 3): "failed",
+            ("ppo", "synthetic/succ", 2): "unfinished",
+            ("sac:small", "synthetic/ret", 1): "missing",
+        },
+    )
+    return write_synthetic_results(tmp_path_factory.mktemp("results") / "synth", suite)
+
+
+@pytest.fixture(scope="module")
+def report(synthetic: Path, tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    options = ReportOptions(lookup=synthetic_lookup(TASKS), **FAST)
+    return generate_report(synthetic, tmp_path_factory.mktemp("report") / "out", options)
+
+
+def _hand_final(results: Path, task: SyntheticTask, method: str, seed: int, k: int = 3) -> float:
+    """Read evals.csv, normalise by hand, average the last k."""
+    algorithm, _, variant = method.partition(":")
+    suffix = f"-{variant}" if variant else ""
+    prefix = f"{algorithm}-{task.name.replace('/', '_')}{suffix}-s{seed}-"
+    (folder,) = [p for p in results.iterdir() if p.name.startswith(prefix)]
+    with (folder / "evals.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    if task.score is None:
+        values = [float(r["return"]) for r in rows]
+    elif task.score.kind == "success":
+        values = [float(r["success"]) for r in rows]
+    else:
+        low, high = task.score.low, task.score.high
+        values = [(float(r["return"]) - low) / (high - low) for r in rows]
+    return sum(values[-k:]) / k
+
+
+def test_final_scores_follow_the_stated_rule(synthetic: Path, report) -> None:  # type: ignore[no-untyped-def]
+    table = report.tables["final_scores"].records()
+    for task in TASKS:
+        runs = [_hand_final(synthetic, task, "sac", s) for s in SEEDS]
+        # the curve's last three values: offset + 0.1 seed + 0.07, 0.08, 0.09 → mean +0.08
+        offset = 0.5 if task.name != "synthetic/succ" else 0.25
+        assert runs == pytest.approx([offset + 0.1 * s + 0.08 for s in SEEDS])
+        (row,) = [r for r in table if r["method"] == "sac" and r["task"] == task.name]
+        assert row["mean"] == pytest.approx(sum(runs) / len(runs))
+        assert row["runs"] == 4
+        assert row["score"] == ("raw return" if task.score is None else "normalised")
+    assert "mean of the last 3 evaluations" in report.markdown.read_text()
+
+
+def test_last_k_changes_the_final_score(synthetic: Path, tmp_path: Path) -> None:
+    options = ReportOptions(lookup=synthetic_lookup(TASKS), last_k=1, **FAST)
+    out = generate_report(synthetic, tmp_path / "k1", options)
+    (row,) = [
+        r
+        for r in out.tables["final_scores"].records()
+        if r["method"] == "sac" and r["task"] == "synthetic/ret"
+    ]
+    assert row["mean"] == pytest.approx(0.5 + 0.1 * 1.5 + 0.09)
+    assert "mean of the last 1 evaluations" in out.markdown.read_text()
+
+
+def test_aggregates_equal_hand_computations(synthetic: Path, report) -> None:  # type: ignore[no-untyped-def]
+    normalised = [t for t in TASKS if t.score is not None]  # the raw task is left out
+    scores = np.array([[_hand_final(synthetic, t, "sac", s) for t in normalised] for s in SEEDS])
+    flat = np.sort(scores.ravel())  # 8 values: IQM is the mean of the middle 4
+    hand = {
+        "IQM": flat[2:6].mean(),
+        "Mean": scores.mean(axis=0).mean(),
+        "Median": np.median(scores.mean(axis=0)),
+        "Optimality gap": 1 - np.minimum(scores, 1).mean(),
+    }
+    for metric, value in hand.items():
+        assert report.aggregates["sac"][metric].estimate == pytest.approx(value), metric
+    assert hand["IQM"] == pytest.approx(scipy.stats.trim_mean(scores, 0.25, axis=None))
+    rows = report.tables["aggregates"].records()
+    assert {
+        (r["method"], r["runs_per_task"], r["tasks"]) for r in rows if r["metric"] == "IQM"
+    } == {
+        ("sac", 4, 2),
+        ("sac:small", 3, 2),  # one missing cell: every task keeps its first 3 seeds
+        ("ppo", 3, 2),  # one failed, one unfinished
+    }
+    for method in report.aggregates:
+        for interval in report.aggregates[method].values():
+            assert interval.low <= interval.estimate + 1e-12 <= interval.high + 2e-12
+
+
+def test_metric_functions_equal_rliables() -> None:
+    rng = np.random.default_rng(3)
+    for shape in [(5, 3), (10, 4), (7, 1), (3, 6)]:
+        x, y = rng.uniform(-0.2, 1.3, shape), rng.uniform(-0.2, 1.3, shape)
+        y[:, 0] = x[:, 0]  # a tied task
+        expected = [
+            metrics.aggregate_median(x),
+            metrics.aggregate_iqm(x),
+            metrics.aggregate_mean(x),
+            metrics.aggregate_optimality_gap(x),
+        ]
+        np.testing.assert_allclose(agg.all_aggregates(x), expected, rtol=1e-12)
+        assert agg.iqm(x) == pytest.approx(metrics.aggregate_iqm(x))
+        assert agg.probability_of_improvement(x, y) == pytest.approx(
+            metrics.probability_of_improvement(x, y)
+        )
+        taus = np.linspace(0, 1, 11)
+        from rliable.library import score_distributions
+
+        np.testing.assert_allclose(agg.score_distribution(x, taus), score_distributions(x, taus))
+
+
+def test_intervals_are_seeded_and_leave_the_global_rng_alone() -> None:
+    x = np.random.default_rng(0).uniform(size=(6, 4))
+    np.random.seed(123)
+    before = np.random.get_state()[1].copy()
+    first = agg.aggregate_intervals({"a": x, "b": x + 0.1}, reps=200, seed=5)
+    assert np.array_equal(np.random.get_state()[1], before)
+    again = agg.aggregate_intervals({"a": x}, reps=200, seed=5)
+    assert first["a"] == again["a"]  # the same, whatever else is estimated alongside
+    other = agg.aggregate_intervals({"a": x}, reps=200, seed=6)
+    assert other["a"]["IQM"] != first["a"]["IQM"]
+
+
+def test_statuses_are_reported_not_hidden(synthetic: Path, report) -> None:  # type: ignore[no-untyped-def]
+    results = load_results(synthetic, synthetic_lookup(TASKS))
+    status = {(c.method, c.task, c.seed): c for c in results.cells}
+    assert status[("ppo", "synthetic/ret", 3)].status == "failed"
+    assert "NaN in loss" in status[("ppo", "synthetic/ret", 3)].reason
+    assert status[("ppo", "synthetic/succ", 2)].status == "unfinished"
+    assert status[("sac:small", "synthetic/ret", 1)].status == "missing"
+    assert sum(c.status == "done" for c in results.cells) == len(results.cells) - 3
+    markdown = report.markdown.read_text()
+    for method, task, seed in status:
+        cell = status[(method, task, seed)]
+        if cell.status != "done":
+            assert (
+                f"| {cell.status} | {method} on {task}, seed {seed} | {cell.folder} |" in markdown
+            )
+    cells = {r["folder"]: r for r in report.tables["cells"].records()}
+    assert cells[status[("ppo", "synthetic/ret", 3)].folder]["final_score"] is None
+    final = report.tables["final_scores"].records()
+    (row,) = [r for r in final if r["method"] == "ppo" and r["task"] == "synthetic/ret"]
+    assert (row["runs"], row["cells"], row["failed"]) == (3, 4, 1)
+    assert "synthetic/raw" in " ".join(report.notes)  # the raw-return task is flagged
+
+
+def test_ablation_sweep_and_reference_tables(synthetic: Path, report) -> None:  # type: ignore[no-untyped-def]
+    ablation = report.tables["ablation"].records()
+    (per_task,) = [
+        r for r in ablation if r["tasks"] == "synthetic/succ" and r["metric"] == "mean difference"
+    ]
+    # sac:small's offset is 0.4/2 against sac's 0.5/2 on the success task, same seeds
+    assert per_task["difference"] == pytest.approx(-0.05)
+    assert per_task["difference_ci_low"] <= -0.05 <= per_task["difference_ci_high"]
+    sweep = report.tables["sweep"].records()
+    points = {r["point"] for r in sweep}
+    assert points == {"base", "lr[policy_lr=0.0001]", "lr[policy_lr=0.001]"}
+    assert {r["policy_lr"] for r in sweep if r["point"] != "base"} == {1.0e-4, 1.0e-3}
+    (ref,) = report.tables["references"].records()
+    assert ref["published_on_our_scale"] == pytest.approx(0.7)  # (-30 - -100) / 100
+    names = {p.name for p in report.figures}
+    assert names == {
+        "sample_efficiency.png",
+        "aggregates.png",
+        "performance_profiles.png",
+        "probability_of_improvement.png",
+        "ablation.png",
+        "sweep_sac_lr.png",
+    }
+
+
+def test_same_inputs_give_byte_identical_outputs(synthetic: Path, report, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    options = ReportOptions(lookup=synthetic_lookup(TASKS), **FAST)
+    again = generate_report(synthetic, tmp_path / "again", options)
+    first = sorted(p.relative_to(report.out) for p in report.out.rglob("*") if p.is_file())
+    second = sorted(p.relative_to(again.out) for p in again.out.rglob("*") if p.is_file())
+    assert first == second
+    for relative in first:
+        assert (report.out / relative).read_bytes() == (again.out / relative).read_bytes(), relative
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m benchmark")
+    add_report_command(parser.add_subparsers())
+    return parser
+
+
+def test_cli_exits_2_without_suite_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    args = _parser().parse_args(["report", str(tmp_path)])
+    assert args.handler(args) == 2
+    assert "no suite.json" in capsys.readouterr().err
+    assert not (Path("reports") / tmp_path.name).exists()
+
+
+def test_cli_writes_the_report(
+    synthetic: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # tasks unknown to the registry: the report still works, with raw returns, and says so
+    monkeypatch.chdir(tmp_path)
+    args = _parser().parse_args(["report", str(synthetic), "--reps", "100", "--profile-reps", "50"])
+    assert args.handler(args) == 0
+    out = tmp_path / "reports" / "synth"  # the default: reports/<suite name>/
+    assert (out / "index.html").is_file() and (out / "report.md").is_file()
+    assert (out / "tables" / "final_scores.csv").is_file()
+    text = (out / "report.md").read_text()
+    assert "task metadata unavailable" in text
+    assert "no aggregates" in text
+    assert "report of synth" in capsys.readouterr().out
