@@ -7,7 +7,8 @@ noise.
 ends a
 data-collection episode), and the task's success condition (`info["success"]`) held at some step.
 Episode i uses the same per-episode seeding as the dataset collector (`collect.episode_rng(seed,
-i)`).
+i)`); the blocks-family row runs the collector's own episodes (`collect.run_episode`), whose
+controller is drawn per episode.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import json
 import numpy as np
 
 from benchmark.tasks.reskill import controllers as ctl
-from benchmark.tasks.reskill.collect import episode_rng
+from benchmark.tasks.reskill.collect import episode_rng, run_episode
 from benchmark.tasks.reskill.envs import HookEnv, PlaceMultiGoalEnv
 
 
@@ -59,6 +60,18 @@ def main() -> None:
             row = measure(env, ctl.CONTROLLERS[name], args.episodes, args.seed, noise)
             rows.append({"controller": name, **row})
             print(json.dumps(rows[-1]), flush=True)
+        # the blocks family as the collector runs it: per episode, pick-and-place or push at random
+        eps = [run_episode(place, "blocks", args.seed, i, noise) for i in range(args.episodes)]
+        n_push = sum(ep.controller == 1 for ep in eps)
+        row = {
+            "controller": "blocks family (collector)",
+            "controller_success": sum(ep.success for ep in eps) / args.episodes,
+            "push_episodes": n_push,
+            "episodes": args.episodes,
+            "seed": args.seed,
+            "noise": noise,
+        }
+        print(json.dumps(row), flush=True)
 
 
 if __name__ == "__main__":

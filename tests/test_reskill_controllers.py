@@ -149,7 +149,21 @@ def test_cli_parses(tmp_path: Path) -> None:
 @pytest.mark.parametrize("noise,floor", [(False, 0.95), (True, 0.70)])
 def test_controller_success_rates(noise: bool, floor: float) -> None:
     """200 episodes per controller (the numbers the report quotes come from
-    scripts/measure_controllers.py)."""
+    scripts/measure_controllers.py).
+
+    Push stays below the floor, and the port is faithful to the reference there: the goal sampling
+    (`fetch_stack_env.py::_sample_goal`: initial grip ± 0.15, then y += U(-0.35, 0.35)), the push
+    controller (`push_controller.py`: push point 7.5 cm behind the block, push while the angle
+    test holds, done when the block is within 1 cm in 3-d) and the 50-step limit
+    (`FetchPlaceMultiGoal-v0`, max_episode_steps=50) match it. Measured (seed 0, 200 episodes,
+    noise-free): the first push lands the block within 1 cm in 59 % of episodes, all in <= 37
+    steps; at the start of the push the block lies 0.2 mm (median) off the gripper-goal line in
+    hits and misses alike, and missed first pushes pass the goal 17-140 mm away (10th-90th pct;
+    the block drifts sideways under the fingers), so the controller lifts, re-approaches from
+    the far side (about 20 steps) and pushes again; with a 150-step limit it reaches 0.97. The
+    original does the same when time runs out: `collect_demos.py` ends the episode at the time
+    limit and keeps it (50 > 11 steps) with success False, as `collect.py` does.
+    """
     place, hook_env = PlaceMultiGoalEnv(), HookEnv()
     rates = {
         "pick_and_place": _run(place, ctl.pick_and_place, range(200), noise),

@@ -79,10 +79,12 @@ class _OneBlockEnv(FetchEnv):
         xy = self._sample_block_xy(rng, self.obj_range, [self.goal[:2].copy()])
         self._set_object_xyz(0, (xy[0], xy[1], 0.425))
 
-    def _write_obs(self, buf: np.ndarray) -> None:
-        self._write_block_state(buf, 1)
-        buf[19:22] = self.goal
-        buf[22:25] = 0.0
+    def _build_obs_map(self) -> None:
+        self._map_block_state(1)
+        self._map(19, (self._col_extra, 1.0))  # the goal; [22:25] stay zero
+
+    def _fill_extra(self, extra: np.ndarray) -> None:
+        extra[:] = self.goal
 
     def _place_reward(self) -> tuple[float, bool]:
         p = self._site_xpos[self._object_sids[0]]
@@ -193,8 +195,9 @@ class PyramidStackEnv(FetchEnv):
     obj_range = 0.10
     target_range = 0.10
 
+    obs_extra = 0
+
     def __init__(self) -> None:
-        self._full = np.zeros(28)
         super().__init__()
         sid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, "force_sensor")
         self._force_adr = int(self.model.sensor_adr[sid])
@@ -216,11 +219,12 @@ class PyramidStackEnv(FetchEnv):
             xy = self._sample_block_xy(rng, self.obj_range, avoid)
             self._set_object_xyz(i, (xy[0], xy[1], 0.425))
 
-    def _write_obs(self, buf: np.ndarray) -> None:
-        full = self._full
-        self._write_block_state(full, 2)
-        buf[0:22] = full[0:22]
-        buf[22:25] = 0.0
+    def _build_obs_map(self) -> None:
+        self._map_block_state(1)  # the red block
+        self._map(19, (self._pos(2), 1.0))  # the blue block's position; [22:25] stay zero
+
+    def _fill_extra(self, extra: np.ndarray) -> None:
+        pass
 
     def block_force(self) -> np.ndarray:
         return self._sensordata[self._force_adr : self._force_adr + 3].copy()
@@ -285,26 +289,33 @@ class HookEnv(FetchEnv):
                 break
         self._set_object_xyz(0, (x, y))
 
-    def _write_obs(self, buf: np.ndarray) -> None:
-        sids = self._vel_sids
-        pos = self._site_xpos[sids]  # grip, block, hook
-        vel = self._site_velocities(sids, rot=True).reshape(-1, 3)  # lin ×3, rot ×3
-        xm = self._site_xmat
-        grip = pos[0]
-        buf[0:6] = pos[0:2].ravel()
-        buf[6:9] = pos[1] - grip
-        buf[9:11] = self._qpos[self._finger_qadr]
-        buf[11:14] = mat2euler(xm[sids[1]])
-        buf[14:17] = vel[1] - vel[0]
-        buf[17:20] = vel[4]
-        buf[20:23] = vel[0]
-        buf[23:25] = self._qvel[self._finger_dadr] * self.dt
-        buf[25:28] = pos[2]
-        buf[28:31] = mat2euler(xm[sids[2]])
-        buf[31:34] = vel[2] - vel[0]
-        buf[34:37] = vel[5]
-        buf[37:40] = pos[2] - grip
-        buf[40:43] = self.goal
+    obs_rot = True
+    obs_extra = 9  # goal 3, block Euler angles 3, hook Euler angles 3
+
+    def _build_obs_map(self) -> None:
+        dt, x = self.dt, self._col_extra
+        grip, block, hook = self._pos(0), self._pos(1), self._pos(2)
+        self._map(0, (grip, 1.0))
+        self._map(3, (block, 1.0))
+        self._map(6, (block, 1.0), (grip, -1.0))
+        self._map(9, (self._col_finger, 1.0), n=2)
+        self._map(11, (x + 3, 1.0))
+        self._map(14, (self._lin(1), dt), (self._lin(0), -dt))
+        self._map(17, (self._ang(1), dt))
+        self._map(20, (self._lin(0), dt))
+        self._map(23, (self._col_finger_vel, dt), n=2)
+        self._map(25, (hook, 1.0))
+        self._map(28, (x + 6, 1.0))
+        self._map(31, (self._lin(2), dt), (self._lin(0), -dt))
+        self._map(34, (self._ang(2), dt))
+        self._map(37, (hook, 1.0), (grip, -1.0))
+        self._map(40, (x, 1.0))
+
+    def _fill_extra(self, extra: np.ndarray) -> None:
+        xm, sids = self._site_xmat, self._object_sids
+        extra[0:3] = self.goal
+        extra[3:6] = mat2euler(xm[sids[0]])
+        extra[6:9] = mat2euler(xm[sids[1]])
 
     def _goal_distance(self) -> float:
         p = self._site_xpos[self._object_sids[0]]
@@ -366,6 +377,7 @@ class ComplexHookEnv(HookEnv):
             for i in range(self.n_clutter)
         ]
         self._backup_obs = np.zeros(self.obs_dim, dtype=np.float32)
+        self._bad_qacc = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
         self.scene_params: dict[str, Any] = {}
 
     def _randomise_scene(self, rng: np.random.Generator) -> None:
@@ -439,15 +451,16 @@ class ComplexHookEnv(HookEnv):
         self._qvel[self._obj_dadr : self._obj_dadr + 6] = 0.0
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = np.clip(np.asarray(action, dtype=np.float64), -10.0, 10.0)
-        a[np.isnan(a)] = 0.0
-        bad = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+        # clip to ±10 and zero NaNs (as the original; the base then clips to ±1)
+        a = np.array(
+            [0.0 if v != v else min(max(v, -10.0), 10.0) for v in np.ravel(action).tolist()]
+        )
+        bad = self._bad_qacc
         before = bad.number
-        obs, _, terminated, truncated, _ = super().step(a)
-        if bad.number != before or not np.isfinite(obs).all():
-            return self._backup_obs.copy(), 0.0, terminated, truncated, {"success": False}
-        ok = self._goal_distance() <= HOOK_THRESHOLD
-        return obs, (1.0 if ok else 0.0), terminated, truncated, {"success": ok}
+        out = super().step(a)
+        if bad.number != before or not np.isfinite(out[0]).all():
+            return self._backup_obs.copy(), 0.0, out[2], out[3], {"success": False}
+        return out
 
     def _reward(self) -> tuple[float, bool]:
         ok = self._goal_distance() <= HOOK_THRESHOLD

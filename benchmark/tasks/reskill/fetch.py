@@ -113,6 +113,10 @@ class FetchEnv(gym.Env[np.ndarray, np.ndarray]):
     n_substeps: ClassVar[int] = 20
     obs_dim: ClassVar[int]
     block_gripper: ClassVar[bool] = False
+    obs_rot: ClassVar[bool] = False
+    """Whether the observation uses the sites' angular velocities."""
+    obs_extra: ClassVar[int] = 3
+    """Entries of the observation source that `_fill_extra` writes (the goal, angles)."""
     object_sites: ClassVar[Sequence[str]] = ("object0",)
     extra_initial_qpos: ClassVar[Mapping[str, Sequence[float]]] = {
         "object0:joint": (1.25, 0.53, 0.4, 1.0, 0.0, 0.0, 0.0),
@@ -162,11 +166,11 @@ class FetchEnv(gym.Env[np.ndarray, np.ndarray]):
         self._xpos = d.xpos
         self._xquat = d.xquat
         self._sensordata = d.sensordata
-        nvs = self._n_vel_sites()
-        self._jac = np.zeros((6 * nvs, m.nv))
-        self._jac_views = [self._jac[3 * i : 3 * i + 3] for i in range(2 * nvs)]
-        self._vel = np.zeros(6 * nvs)
-        self._buf = np.zeros(self.obs_dim)
+        self._mocap_pos0 = d.mocap_pos[0]
+        self._mocap_quat0 = d.mocap_quat[0]
+        self._gripper_xpos = d.xpos[self._gripper_bid]
+        self._gripper_xquat = d.xquat[self._gripper_bid]
+        self._init_observation()
         self.goal = np.zeros(3)
         self._t = 0
 
@@ -183,9 +187,6 @@ class FetchEnv(gym.Env[np.ndarray, np.ndarray]):
         if sid < 0:
             raise KeyError(f"site {name!r} not in {self.scene}")
         return int(sid)
-
-    def _n_vel_sites(self) -> int:
-        return 1 + len(self.object_sites)
 
     def set_joint_qpos(self, name: str, value: Sequence[float] | float) -> None:
         jid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, name)
@@ -220,7 +221,12 @@ class FetchEnv(gym.Env[np.ndarray, np.ndarray]):
     def _reset_task(self, rng: np.random.Generator) -> None:
         raise NotImplementedError
 
-    def _write_obs(self, buf: np.ndarray) -> None:
+    def _build_obs_map(self) -> None:
+        """Fill `self._obs_map` (obs_dim × source length) with `_map` (see `_init_observation`)."""
+        raise NotImplementedError
+
+    def _fill_extra(self, extra: np.ndarray) -> None:
+        """Write the non-physics entries of the observation source (the goal, Euler angles)."""
         raise NotImplementedError
 
     def _reward(self) -> tuple[float, bool]:
@@ -250,17 +256,16 @@ class FetchEnv(gym.Env[np.ndarray, np.ndarray]):
         g = 0.0 if self.block_gripper else ag
         for i, adr in enumerate(self._act_qadr_list):
             ctrl[i] = qpos[adr] + g
-        b = self._gripper_bid
-        x, y, z = self._xpos[b].tolist()
-        self._mocap_pos[0] = (x + ax * ACTION_SCALE, y + ay * ACTION_SCALE, z + az * ACTION_SCALE)
-        np.add(self._xquat[b], _QUAT_DELTA, out=self._mocap_quat[0])
+        x, y, z = self._gripper_xpos.tolist()
+        self._mocap_pos0[:] = (x + ax * ACTION_SCALE, y + ay * ACTION_SCALE, z + az * ACTION_SCALE)
+        np.add(self._gripper_xquat, _QUAT_DELTA, out=self._mocap_quat0)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         self._apply_action(np.asarray(action, dtype=np.float64))
         m, d = self.model, self.data
         mujoco.mj_step(m, d, nstep=self.n_substeps)
         if self.block_gripper:
-            self._qpos[self._finger_qadr] = 0.0
+            self._finger_q[:] = 0.0
             mujoco.mj_forward(m, d)
         self._t += 1
         obs = self._observe()
@@ -268,40 +273,86 @@ class FetchEnv(gym.Env[np.ndarray, np.ndarray]):
         return obs, reward, False, self._t >= self.horizon, {"success": success}
 
     def _observe(self) -> np.ndarray:
-        self._write_obs(self._buf)
+        """The observation, as one matrix-vector product of a fixed map and the source vector.
+
+        Source: [every site's position (`site_xpos`, 3 per site), the observed sites' linear
+        velocities (Jacobian × qvel; the grip site, then the objects), their angular velocities
+        (with `obs_rot`), finger qpos 2, finger qvel 2, extra (`obs_extra`, written by
+        `_fill_extra`)]. The map (built once) copies, differences
+        and scales (× dt) these into the task's layout; the per-step cost is a few calls into
+        MuJoCo and numpy, without allocations except the float32 result.
+        """
+        m, d = self.model, self.data
+        self._src_pos[:] = self._site_xpos_flat
+        views, k, rot = self._jac_views, self._n_sites, self.obs_rot
+        for i, sid in enumerate(self._vel_sids):
+            mujoco.mj_jacSite(m, d, views[i], views[k + i] if rot else None, sid)
+        np.dot(self._jac, self._qvel, out=self._src_vel)
+        self._src_finger[:] = self._finger_q
+        self._src_finger_vel[:] = self._finger_v
+        self._fill_extra(self._src_extra)
+        np.dot(self._obs_map, self._src, out=self._buf)
         return self._buf.astype(np.float32)
 
-    # ---- observation pieces --------------------------------------------------------------------
-    def _site_velocities(self, sids: Sequence[int], rot: bool = False) -> np.ndarray:
-        """Linear velocities of the sites (rows of 3), then with rot their angular velocities, ×
-        dt."""
-        m, d = self.model, self.data
-        k = len(sids)
-        views = self._jac_views
-        for i, sid in enumerate(sids):
-            mujoco.mj_jacSite(m, d, views[i], views[k + i] if rot else None, sid)
-        n = 6 * k if rot else 3 * k
-        out = self._vel[:n]
-        np.dot(self._jac[:n], self._qvel, out=out)
-        out *= self.dt
-        return out
+    # ---- observation map -----------------------------------------------------------------------
+    def _init_observation(self) -> None:
+        k = self._n_sites = len(self._vel_sids)
+        nv_rows = 6 * k if self.obs_rot else 3 * k
+        npos = 3 * self.model.nsite
+        self._jac = np.zeros((nv_rows, self.model.nv))
+        self._jac_views = [self._jac[3 * i : 3 * i + 3] for i in range(nv_rows // 3)]
+        self._site_xpos_flat = self._site_xpos.reshape(-1)  # a view: no copy per step
+        q0, q1 = (int(a) for a in self._finger_qadr)
+        v0, v1 = (int(a) for a in self._finger_dadr)
+        if (q1, v1) != (q0 + 1, v0 + 1):
+            raise ValueError("the finger joints are expected to be adjacent")
+        self._finger_q = self._qpos[q0 : q0 + 2]
+        self._finger_v = self._qvel[v0 : v0 + 2]
+        self._col_vel = npos
+        self._col_rot = npos + 3 * k
+        self._col_finger = npos + nv_rows
+        self._col_finger_vel = self._col_finger + 2
+        self._col_extra = self._col_finger + 4
+        src = self._src = np.zeros(self._col_extra + self.obs_extra)
+        self._src_pos = src[:npos]
+        self._src_vel = src[npos : npos + nv_rows]
+        self._src_finger = src[self._col_finger : self._col_finger + 2]
+        self._src_finger_vel = src[self._col_finger_vel : self._col_finger_vel + 2]
+        self._src_extra = src[self._col_extra :]
+        self._obs_map = np.zeros((self.obs_dim, len(src)))
+        self._buf = np.zeros(self.obs_dim)
+        self._build_obs_map()
 
-    def _write_block_state(self, buf: np.ndarray, n_blocks: int) -> None:
+    def _map(self, row: int, *terms: tuple[int, float], n: int = 3) -> None:
+        """Observation rows [row, row + n) += Σ coef × source[col : col + n]."""
+        for col, coef in terms:
+            for j in range(n):
+                self._obs_map[row + j, col + j] += coef
+
+    def _pos(self, i: int) -> int:
+        """Source column of observed site i's position (0: the grip site, then the objects)."""
+        return 3 * self._vel_sids[i]
+
+    def _lin(self, i: int) -> int:
+        return self._col_vel + 3 * i
+
+    def _ang(self, i: int) -> int:
+        return self._col_rot + 3 * i
+
+    def _map_block_state(self, n_blocks: int) -> None:
         """ReSkill's block layout: grip pos 3, finger state 2, grip vel 3, finger vel 2, then per
-        block
-        pos 3, pos relative to the gripper 3, velocity relative to the gripper 3."""
-        sids = self._vel_sids[: 1 + n_blocks]
-        pos = self._site_xpos[sids]  # (1 + n, 3)
-        vel = self._site_velocities(sids).reshape(-1, 3)
-        grip = pos[0]
-        buf[0:3] = grip
-        buf[3:5] = self._qpos[self._finger_qadr]
-        buf[5:8] = vel[0]
-        buf[8:10] = self._qvel[self._finger_dadr] * self.dt
-        blocks = buf[10 : 10 + 9 * n_blocks].reshape(n_blocks, 3, 3)
-        blocks[:, 0] = pos[1:]
-        np.subtract(pos[1:], grip, out=blocks[:, 1])
-        np.subtract(vel[1:], vel[0], out=blocks[:, 2])
+        block pos 3, pos relative to the gripper 3, velocity relative to the gripper 3 (velocities
+        × dt)."""
+        dt = self.dt
+        self._map(0, (self._pos(0), 1.0))
+        self._map(3, (self._col_finger, 1.0), n=2)
+        self._map(5, (self._lin(0), dt))
+        self._map(8, (self._col_finger_vel, dt), n=2)
+        for b in range(n_blocks):
+            row = 10 + 9 * b
+            self._map(row, (self._pos(1 + b), 1.0))
+            self._map(row + 3, (self._pos(1 + b), 1.0), (self._pos(0), -1.0))
+            self._map(row + 6, (self._lin(1 + b), dt), (self._lin(0), -dt))
 
     def _sample_block_xy(
         self, rng: np.random.Generator, obj_range: float, avoid: list[np.ndarray]
