@@ -89,7 +89,9 @@ class TrainContext(Protocol):
 
 
 class Algorithm(ABC):
-    """Subclass, set `config_class`, and register with `@register_algorithm("name")`."""
+    """Subclass, set `config_class`, and register with `@register_algorithm("name")`.
+
+    The harness guarantees Box observation and action spaces (it refuses other tasks)."""
 
     config_class: ClassVar[type[AlgorithmConfig]]
     needs_skills: ClassVar[bool] = False
@@ -119,7 +121,8 @@ class Algorithm(ABC):
 
     @abstractmethod
     def state_dict(self) -> dict[str, Any]:
-        """Everything needed to continue training identically (see the module docstring)."""
+        """Everything needed to continue training identically (see the module docstring). The
+        harness serialises it at once, so it may share memory with the live state."""
 
     @abstractmethod
     def load_state_dict(self, state: Mapping[str, Any]) -> None:

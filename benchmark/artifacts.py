@@ -19,7 +19,7 @@ from typing import Any
 
 from filelock import FileLock
 
-from benchmark.store import atomic_write_text
+from benchmark.store import atomic_write_text, file_sha256
 
 MANIFEST = "manifest.json"
 
@@ -35,14 +35,6 @@ def canonical_json(value: Any) -> str:
 
 def content_hash(value: Any, length: int = 16) -> str:
     return hashlib.sha256(canonical_json(value).encode()).hexdigest()[:length]
-
-
-def file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 class ArtifactStore:

@@ -38,6 +38,10 @@ class BudgetEnv(gym.Wrapper[Any, Any, Any, Any]):
         self.after_step: StepHook | None = None
         self.before_reset: ResetHook | None = None
 
+    def restore(self, steps: int, episodes: int) -> None:
+        """Continue counting from a checkpoint: `steps` taken, `episodes` started."""
+        self.steps, self.episodes = steps, episodes
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:

@@ -243,8 +243,8 @@ class _Session:
         assert self.env is not None and self.algo is not None
         harness = checkpoint["harness"]
         self.algo.load_state_dict(checkpoint["algorithm"])
-        self.env.steps = self.start_steps = self.last_checkpoint_step = int(harness["steps"])
-        self.env.episodes = int(harness["episodes"])
+        self.env.restore(int(harness["steps"]), int(harness["episodes"]))
+        self.start_steps = self.last_checkpoint_step = self.env.steps
         self.evals = [dict(row) for row in harness["evals"]]
         self.elapsed_before = float(harness["wall_time"])
         self.run.write_evals(self.evals)  # drop rows written after the checkpoint

@@ -21,6 +21,7 @@ import hashlib
 import io
 import json
 import os
+import shutil
 import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -34,6 +35,14 @@ CHECKPOINT_FORMAT = "skillbench-checkpoint/1"
 
 class CorruptCheckpoint(RuntimeError):
     """A checkpoint file whose content does not match the hash in its header."""
+
+
+def file_sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as handle:
+        for block in iter(lambda: handle.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> None:
@@ -111,19 +120,37 @@ class RunFolder:
         atomic_write_text(self.evals, format_eval_rows(rows))
 
     def save_checkpoint(self, state: Mapping[str, Any], step: int) -> None:
-        """One file, one rename: a JSON header line with the payload's sha256, then the payload."""
+        """One file, one rename: a JSON header line with the payload's sha256, then the payload.
+
+        The payload goes to a temporary file first and is copied behind the header in blocks, so
+        a checkpoint holding a large replay buffer never sits in memory twice."""
         import torch  # here, not at the top: listing and reporting need no torch
 
-        buffer = io.BytesIO()
-        torch.save(dict(state), buffer)
-        payload = buffer.getvalue()
-        header = {
-            "format": CHECKPOINT_FORMAT,
-            "step": step,
-            "sha256": hashlib.sha256(payload).hexdigest(),
-            "bytes": len(payload),
-        }
-        atomic_write_bytes(self.checkpoint, json.dumps(header).encode() + b"\n" + payload)
+        self.path.mkdir(parents=True, exist_ok=True)
+        fd, payload_tmp = tempfile.mkstemp(prefix=".payload.", dir=self.path)
+        os.close(fd)
+        try:
+            torch.save(dict(state), payload_tmp)
+            header = {
+                "format": CHECKPOINT_FORMAT,
+                "step": step,
+                "sha256": file_sha256(Path(payload_tmp)),
+                "bytes": os.path.getsize(payload_tmp),
+            }
+            fd, final_tmp = tempfile.mkstemp(prefix=f".{self.checkpoint.name}.", dir=self.path)
+            try:
+                with os.fdopen(fd, "wb") as out, open(payload_tmp, "rb") as payload:
+                    out.write(json.dumps(header).encode() + b"\n")
+                    shutil.copyfileobj(payload, out, 1 << 20)
+                    out.flush()
+                    os.fsync(out.fileno())
+                os.replace(final_tmp, self.checkpoint)
+            except BaseException:
+                if os.path.exists(final_tmp):
+                    os.unlink(final_tmp)
+                raise
+        finally:
+            os.unlink(payload_tmp)
 
     def load_checkpoint(self) -> dict[str, Any] | None:
         """The latest checkpoint (None if none); `CorruptCheckpoint` if it fails its hash."""

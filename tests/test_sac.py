@@ -370,7 +370,7 @@ def test_resume_at_a_reset_equals_the_uninterrupted_run_bit_for_bit() -> None:
 
     resumed, env2 = _make(seed)
     ctx2 = RunContext.standalone(env2, seed, budget)
-    ctx2.env.steps, ctx2.env.episodes = snapshot["steps"], snapshot["episodes"]
+    ctx2.env.restore(snapshot["steps"], snapshot["episodes"])
     resumed.load_state_dict(snapshot["state"])
     resumed.train(ctx2)
 

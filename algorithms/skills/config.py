@@ -1,0 +1,215 @@
+"""The skill model's typed config and the presets that reproduce SPiRL's and ReSkill's settings.
+
+Sources (see `shared/reference/algorithms.md`, "Shared skill model"): SPiRL is clvrai/spirl
+`spirl/models/skill_prior_mdl.py` and `closed_loop_spirl_mdl.py`; ReSkill is krishanrana/reskill
+`reskill/models/skill_vae.py` and `rnvp.py`. Every value set by a preset carries a comment naming
+its source; where we chose something the papers do not specify, the comment says "ours".
+
+    config = resolve_skill_config("reskill", {"epochs": 20})   # preset < overrides, validated
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Mapping
+from typing import Annotated, Any, Literal
+
+from pydantic import Field, model_validator
+
+from algorithms.base import AlgorithmConfig
+
+PositiveInt = Annotated[int, Field(gt=0)]
+PositiveFloat = Annotated[float, Field(gt=0)]
+NonNegativeFloat = Annotated[float, Field(ge=0)]
+
+
+class SkillConfig(AlgorithmConfig):
+    """Everything that determines a skill model, given its dataset (the artifact's content key)."""
+
+    # ---- data ------------------------------------------------------------------------------
+    dataset_episodes: PositiveInt = 40_000
+    """Episodes of the family's demonstration dataset to train on (ReSkill's README: 40,000)."""
+    dataset_seed: int = 0
+    """Seed of the demonstration dataset (selects the dataset artifact)."""
+    horizon: PositiveInt = 10
+    """H: steps per skill segment (SPiRL and ReSkill: 10)."""
+    segment_stride: PositiveInt = 1
+    """Step between the starts of consecutive H-step windows of an episode (ours: every window)."""
+    validation_fraction: Annotated[float, Field(ge=0, lt=1)] = 0.1
+    """Fraction of episodes held out for validation (split by episode, seeded; ours)."""
+    validation_segments: PositiveInt = 20_000
+    """At most this many held-out segments (a fixed seeded subset) are scored each epoch."""
+    normalize_obs: bool = True
+    """Standardise observations with the training split's mean and std (ours; the stats are saved
+    in the model and applied inside `SkillModel`)."""
+    action_clip: PositiveFloat | None = 1.0
+    """Clip dataset actions to ±this before training (ours: the env clips to [-1, 1], so the clipped
+    action is the executed one; the demonstrations store unclipped controller outputs). None keeps
+    them as stored."""
+
+    # ---- VAE ---------------------------------------------------------------------------------
+    latent_dim: PositiveInt = 4
+    """n_z, the skill latent size (SPiRL: 10, ReSkill: 4)."""
+    encoder_input: Literal["actions", "state_actions"] = "state_actions"
+    """What the LSTM encoder reads per step: the actions alone (SPiRL v1) or [s_t, a_t]."""
+    encoder_hidden: PositiveInt = 128
+    """LSTM hidden size of the encoder (SPiRL and ReSkill: 128)."""
+    encoder_layers: PositiveInt = 1
+    """LSTM layers of the encoder (ReSkill: 1)."""
+    encoder_head: list[PositiveInt] = Field(default_factory=lambda: [64, 32])
+    """Hidden sizes of the MLP between the LSTM's final hidden state and (μ, log σ); empty: a
+    linear map (ReSkill: 64, 32; SPiRL: linear)."""
+    decoder: Literal["closed_loop", "open_loop"] = "closed_loop"
+    """closed_loop: an MLP (s_t, z) -> a_t; open_loop: an LSTM z -> a_1..a_H (SPiRL v1)."""
+    decoder_hidden: list[PositiveInt] = Field(default_factory=lambda: [64, 32])
+    """Hidden sizes of the closed-loop decoder MLP, or [LSTM hidden] of the open-loop decoder."""
+    batch_norm: bool = True
+    """BatchNorm after each hidden layer of the encoder head and the closed-loop decoder."""
+    activation: Literal["leaky_relu", "relu"] = "leaky_relu"
+    """Hidden activation of the MLPs (ReSkill: LeakyReLU)."""
+    decoder_output: Literal["linear", "tanh"] = "tanh"
+    """The decoder's output layer (ReSkill: Tanh; SPiRL: linear)."""
+    reconstruction_loss: Literal["mse", "gaussian_nll"] = "mse"
+    """mse: mean squared error over all action entries (ReSkill); gaussian_nll: unit-variance
+    Gaussian NLL, 0.5·squared error summed over the segment, averaged over the batch (SPiRL)."""
+    beta: NonNegativeFloat = 1e-8
+    """Weight of KL(q(z|segment) ‖ N(0, I)), KL summed over latent dims (ReSkill: 1e-8)."""
+
+    # ---- prior -------------------------------------------------------------------------------
+    prior: Literal["gaussian_mlp", "flow"] = "flow"
+    """gaussian_mlp: SPiRL's MLP p(z|s_1) = N(μ(s), σ(s)); flow: ReSkill's conditional Real-NVP."""
+    prior_hidden: PositiveInt = 128
+    """Width of the Gaussian MLP prior's hidden layers (SPiRL: 128)."""
+    prior_layers: PositiveInt = 6
+    """Hidden layers of the Gaussian MLP prior (SPiRL: 6)."""
+    flow_couplings: PositiveInt = 4
+    """Affine coupling layers of the flow, with alternating masks (ReSkill: 4)."""
+    flow_hidden: PositiveInt = 512
+    """Hidden width of each coupling's conditioner network (ReSkill: 512)."""
+
+    # ---- optimisation ------------------------------------------------------------------------
+    optimizer: Literal["adam", "radam"] = "adam"
+    """Optimiser of the VAE and of the prior (SPiRL: RAdam, ReSkill: Adam)."""
+    lr: PositiveFloat = 1e-4
+    """Learning rate of the VAE (SPiRL: 1e-3, ReSkill: 1e-4)."""
+    prior_lr: PositiveFloat = 1e-3
+    """Learning rate of the prior (SPiRL: the same 1e-3 as the VAE, ReSkill: 1e-3)."""
+    prior_lr_decay: Annotated[float, Field(gt=0, le=1)] = 0.999
+    """Factor of the prior's ExponentialLR, applied every `prior_lr_decay_every` iterations
+    (ReSkill: 0.999; 1 disables it, as SPiRL)."""
+    prior_lr_decay_every: PositiveInt = 500
+    """Iterations between the prior's learning-rate decays (ReSkill: 500)."""
+    batch_size: Annotated[int, Field(gt=1)] = 128
+    """Segments per minibatch (SPiRL and ReSkill: 128)."""
+    epochs: PositiveInt = 200
+    """Passes over the training segments (SPiRL and ReSkill: 200)."""
+    seed: int = 0
+    """Seed of the network init, the split, the batch order and the reparameterisation noise."""
+
+    @model_validator(mode="after")
+    def _check(self) -> SkillConfig:
+        if self.decoder == "open_loop" and len(self.decoder_hidden) != 1:
+            raise ValueError("decoder 'open_loop' takes one decoder_hidden size (its LSTM's)")
+        if self.prior == "flow" and self.latent_dim < 2:
+            raise ValueError("the flow prior needs latent_dim >= 2 (its couplings split z)")
+        return self
+
+
+PRESETS: dict[str, dict[str, Any]] = {
+    # SPiRL's closed-loop skill model (clvrai/spirl `closed_loop_spirl_mdl.py`, the v2 that SPiRL's
+    # later experiments use), with the settings of its block-stacking config.
+    "spirl": {
+        "horizon": 10,  # SPiRL: H = 10
+        "latent_dim": 10,  # SPiRL: nz_vae 10
+        "encoder_input": "state_actions",  # closed-loop SPiRL encodes [a_t, s_t]
+        "encoder_hidden": 128,  # SPiRL: LSTM hidden 128
+        "encoder_layers": 1,
+        "encoder_head": [],  # SPiRL: the LSTM's last step maps linearly to (μ, log σ)
+        "decoder": "closed_loop",
+        "decoder_hidden": [128] * 5,  # SPiRL: nz_mid 128, 5 processing layers (our reading)
+        "batch_norm": False,  # ours: SPiRL's MLPs as we read them use none
+        "activation": "leaky_relu",  # SPiRL: LeakyReLU in its MLP blocks
+        "decoder_output": "linear",  # SPiRL: a linear Gaussian mean
+        "reconstruction_loss": "gaussian_nll",  # SPiRL: Gaussian NLL = 0.5·MSE + const
+        "beta": 1e-2,  # SPiRL: 1e-2 for maze and block stacking (5e-4 for kitchen)
+        "prior": "gaussian_mlp",  # SPiRL: MLP p(z | s_1), NLL of the detached posterior sample
+        "prior_hidden": 128,  # SPiRL: 6 layers × 128
+        "prior_layers": 6,
+        "optimizer": "radam",  # SPiRL: RAdam
+        "lr": 1e-3,  # SPiRL: lr 1e-3 (VAE and prior together)
+        "prior_lr": 1e-3,
+        "prior_lr_decay": 1.0,  # SPiRL: no schedule
+        "batch_size": 128,  # SPiRL: batch 128
+        "epochs": 200,  # SPiRL: 200 epochs
+    },
+    # ReSkill's skill model (krishanrana/reskill `reskill/models/skill_vae.py`, `rnvp.py`).
+    "reskill": {
+        "horizon": 10,  # ReSkill: sub-sequences of 10 steps
+        "latent_dim": 4,  # ReSkill: n_z 4
+        "encoder_input": "state_actions",  # ReSkill: LSTM over (s, a)
+        "encoder_hidden": 128,  # ReSkill: LSTM hidden 128, 1 layer
+        "encoder_layers": 1,
+        "encoder_head": [64, 32],  # ReSkill: final hidden -> MLP 64 -> 32 -> (μ, log σ²)
+        "decoder": "closed_loop",  # ReSkill: closed-loop MLP (s, z) -> a
+        "decoder_hidden": [64, 32],  # ReSkill: 64 -> 32
+        "batch_norm": True,  # ReSkill: BatchNorm in the encoder head and the decoder
+        "activation": "leaky_relu",  # ReSkill: LeakyReLU
+        "decoder_output": "tanh",  # ReSkill: Tanh output
+        "reconstruction_loss": "mse",  # ReSkill: MSE + β·KL
+        "beta": 1e-8,  # ReSkill: β = 1e-8
+        "prior": "flow",  # ReSkill: state-conditioned Real-NVP, conditioned on the first state
+        "flow_couplings": 4,  # ReSkill: 4 affine coupling layers (alternating)
+        "flow_hidden": 512,  # ReSkill: hidden 512
+        "optimizer": "adam",  # ReSkill: Adam
+        "lr": 1e-4,  # ReSkill: VAE lr 1e-4
+        "prior_lr": 1e-3,  # ReSkill: prior lr 1e-3
+        "prior_lr_decay": 0.999,  # ReSkill: ExponentialLR 0.999 every 500 iterations
+        "prior_lr_decay_every": 500,
+        "batch_size": 128,  # ReSkill: batch 128
+        "epochs": 200,  # ReSkill: 200 epochs
+    },
+}
+# SPiRL v1: the open-loop LSTM decoder over actions only (clvrai/spirl `skill_prior_mdl.py`).
+PRESETS["spirl_open_loop"] = {
+    **PRESETS["spirl"],
+    "encoder_input": "actions",  # SPiRL v1 encodes the action sequence only
+    "decoder": "open_loop",  # SPiRL v1: LSTM decoder z -> a_1..a_H
+    "decoder_hidden": [128],  # SPiRL: LSTM hidden 128
+}
+
+
+def preset_names() -> list[str]:
+    return sorted(PRESETS)
+
+
+def resolve_skill_config(
+    preset: str = "reskill", overrides: Mapping[str, Any] | None = None
+) -> SkillConfig:
+    """The preset's values, then `overrides`, validated (unknown keys and bad values raise
+    pydantic's ValidationError; an unknown preset raises ValueError with the closest names)."""
+    if preset not in PRESETS:
+        close = difflib.get_close_matches(preset, PRESETS, n=3)
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
+        raise ValueError(
+            f"unknown skill preset {preset!r}; choose from {', '.join(preset_names())}{hint}"
+        )
+    return SkillConfig.model_validate({**PRESETS[preset], **dict(overrides or {})})
+
+
+class SkillSelection(AlgorithmConfig):
+    """Which skill model an algorithm uses: a preset plus overrides. Embed it in a skill-based
+    algorithm's config (e.g. `skills: SkillSelection = SkillSelection(preset="spirl")`) so that a
+    suite selects and overrides skill settings, validated with the rest of the suite."""
+
+    preset: str = "reskill"
+    """Name of a preset in `algorithms.skills.config.PRESETS` (spirl, spirl_open_loop, reskill)."""
+    overrides: dict[str, Any] = Field(default_factory=dict)
+    """SkillConfig fields to change from the preset, e.g. {epochs: 50, dataset_episodes: 5000}."""
+
+    @model_validator(mode="after")
+    def _resolve(self) -> SkillSelection:
+        resolve_skill_config(self.preset, self.overrides)  # raise now, not mid-suite
+        return self
+
+    def resolve(self) -> SkillConfig:
+        return resolve_skill_config(self.preset, self.overrides)

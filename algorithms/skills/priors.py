@@ -1,0 +1,146 @@
+"""Skill priors p(z | s): SPiRL's Gaussian MLP and ReSkill's state-conditioned Real-NVP flow.
+
+Both are invertible maps between a skill z and a base variable n ~ N(0, I), conditioned on the
+segment's first state s, with one interface:
+
+- `forward(z, s) -> (n, log_det)`: the normalising direction, log_det = log |det ∂n/∂z|;
+- `inverse(n, s) -> z`: the sampling direction (ReSkill's high level acts in the base space:
+  z = prior.inverse(n, s));
+- `log_prob(z, s) = log N(n; 0, I) + log_det` (change of variables), `sample(s)`.
+
+For the Gaussian prior n = (z - μ(s)) / σ(s); `distribution(s)` gives (μ, log σ), and `net` is the
+MLP SPiRL initialises its high-level policy from (its output is [μ, log σ]).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+from algorithms.skills.config import SkillConfig
+from algorithms.skills.vae import make_mlp
+
+_HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
+
+
+def standard_normal_log_prob(n: torch.Tensor) -> torch.Tensor:
+    """log N(n; 0, I) per row."""
+    return -(0.5 * n.pow(2) + _HALF_LOG_2PI).sum(dim=-1)
+
+
+class SkillPrior(nn.Module):
+    """An invertible map z <-> n conditioned on s; subclasses define `forward` and `inverse`."""
+
+    latent_dim: int
+
+    def forward(self, z: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        raise NotImplementedError
+
+    def inverse(self, n: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def log_prob(self, z: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+        """log p(z | s) per row."""
+        n, log_det = self(z, s)
+        return standard_normal_log_prob(n) + log_det
+
+    def nll(self, z: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+        """Mean negative log-likelihood of the rows (the prior's training loss)."""
+        return -self.log_prob(z, s).mean()
+
+    def sample(self, s: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+        """One z per row of s."""
+        n = torch.randn(
+            (*s.shape[:-1], self.latent_dim), generator=generator, dtype=s.dtype, device=s.device
+        )
+        return self.inverse(n, s)
+
+
+class GaussianMLPPrior(SkillPrior):
+    """SPiRL's learned prior: an MLP s -> (μ, log σ) of a diagonal Gaussian over z."""
+
+    def __init__(self, obs_dim: int, cfg: SkillConfig) -> None:
+        super().__init__()
+        self.latent_dim = cfg.latent_dim
+        self.net = make_mlp(
+            obs_dim, [cfg.prior_hidden] * cfg.prior_layers, 2 * cfg.latent_dim, cfg.activation
+        )
+
+    def distribution(self, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(μ, log σ) of p(z | s)."""
+        mean, log_std = self.net(s).chunk(2, dim=-1)
+        return mean, log_std.clamp(-10.0, 2.0)
+
+    def forward(self, z: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        mean, log_std = self.distribution(s)
+        return (z - mean) * torch.exp(-log_std), -log_std.sum(dim=-1)
+
+    def inverse(self, n: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+        mean, log_std = self.distribution(s)
+        return mean + log_std.exp() * n
+
+
+class AffineCoupling(nn.Module):
+    """One Real-NVP coupling: the entries where `mask` is 1 pass through and, with s, condition an
+    affine map of the others: n = z·exp(log_s) + t there, with log_s = 3·tanh(raw / 3)."""
+
+    mask: torch.Tensor
+
+    def __init__(self, latent_dim: int, obs_dim: int, hidden: int, mask: torch.Tensor) -> None:
+        super().__init__()
+        self.register_buffer("mask", mask)
+        self.net = make_mlp(latent_dim + obs_dim, [hidden, hidden], 2 * latent_dim, "relu")
+        last = self.net[-1]
+        assert isinstance(last, nn.Linear)
+        nn.init.zeros_(last.weight)  # start as the identity map
+        nn.init.zeros_(last.bias)
+
+    def _params(self, kept: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        raw_scale, shift = self.net(torch.cat([kept, s], dim=-1)).chunk(2, dim=-1)
+        free = 1.0 - self.mask
+        return 3.0 * torch.tanh(raw_scale / 3.0) * free, shift * free
+
+    def forward(self, z: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        log_s, t = self._params(z * self.mask, s)
+        return z * torch.exp(log_s) + t, log_s.sum(dim=-1)
+
+    def inverse(self, n: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+        log_s, t = self._params(n * self.mask, s)  # masked entries are equal in n and z
+        return (n - t) * torch.exp(-log_s)
+
+
+class ConditionalRealNVP(SkillPrior):
+    """ReSkill's skill prior: `flow_couplings` affine couplings with alternating masks, each
+    conditioned on the state, over a standard normal base."""
+
+    def __init__(self, obs_dim: int, cfg: SkillConfig) -> None:
+        super().__init__()
+        self.latent_dim = cfg.latent_dim
+        parity = torch.arange(cfg.latent_dim) % 2
+        self.couplings = nn.ModuleList(
+            AffineCoupling(
+                cfg.latent_dim, obs_dim, cfg.flow_hidden, (parity == (i % 2)).to(torch.float32)
+            )
+            for i in range(cfg.flow_couplings)
+        )
+
+    def forward(self, z: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        log_det = torch.zeros(z.shape[:-1], dtype=z.dtype, device=z.device)
+        for coupling in self.couplings:
+            z, ld = coupling(z, s)
+            log_det = log_det + ld
+        return z, log_det
+
+    def inverse(self, n: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+        for coupling in reversed(self.couplings):
+            assert isinstance(coupling, AffineCoupling)
+            n = coupling.inverse(n, s)
+        return n
+
+
+def make_prior(obs_dim: int, cfg: SkillConfig) -> SkillPrior:
+    if cfg.prior == "flow":
+        return ConditionalRealNVP(obs_dim, cfg)
+    return GaussianMLPPrior(obs_dim, cfg)

@@ -1,0 +1,165 @@
+"""The skill VAE over H-step segments (SPiRL, ReSkill).
+
+- `SkillEncoder`: an LSTM over the segment (actions, or [s_t, a_t] pairs); its final hidden state
+  goes through an optional MLP head to (μ, log σ) of q(z | segment).
+- `ClosedLoopDecoder`: an MLP (s_t, z) -> a_t, run at every step of the skill (ReSkill, SPiRL v2).
+- `OpenLoopDecoder`: an LSTM fed z at every step, giving a_1..a_H without looking at the states
+  (SPiRL v1).
+- `SkillVAE.loss`: reconstruction (MSE or unit-variance Gaussian NLL) + β·KL(q ‖ N(0, I)).
+
+Shapes: states (B, H, obs_dim), actions (B, H, act_dim), z (B, n_z). Observations are expected
+already normalised (`SkillModel` does it).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+from algorithms.skills.config import SkillConfig
+
+
+def make_mlp(
+    in_dim: int,
+    hidden: Sequence[int],
+    out_dim: int,
+    activation: str = "leaky_relu",
+    batch_norm: bool = False,
+    output: str = "linear",
+) -> nn.Sequential:
+    """Linear -> [BatchNorm] -> activation per hidden size, then a linear output [-> tanh]."""
+    act: type[nn.Module] = nn.LeakyReLU if activation == "leaky_relu" else nn.ReLU
+    layers: list[nn.Module] = []
+    dims = [in_dim, *hidden]
+    for d_in, d_out in itertools.pairwise(dims):
+        layers.append(nn.Linear(d_in, d_out))
+        if batch_norm:
+            layers.append(nn.BatchNorm1d(d_out))
+        layers.append(act())
+    layers.append(nn.Linear(dims[-1], out_dim))
+    if output == "tanh":
+        layers.append(nn.Tanh())
+    return nn.Sequential(*layers)
+
+
+class SkillEncoder(nn.Module):
+    """q(z | segment): LSTM over the steps, final hidden state -> [MLP head] -> (μ, log σ)."""
+
+    def __init__(self, obs_dim: int, act_dim: int, cfg: SkillConfig) -> None:
+        super().__init__()
+        self.use_states = cfg.encoder_input == "state_actions"
+        in_dim = act_dim + (obs_dim if self.use_states else 0)
+        self.lstm = nn.LSTM(in_dim, cfg.encoder_hidden, cfg.encoder_layers, batch_first=True)
+        self.head = make_mlp(
+            cfg.encoder_hidden,
+            cfg.encoder_head,
+            2 * cfg.latent_dim,
+            cfg.activation,
+            cfg.batch_norm,
+        )
+
+    def forward(
+        self, states: torch.Tensor, actions: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """(μ, log σ), each (B, n_z)."""
+        x = torch.cat([states, actions], dim=-1) if self.use_states else actions
+        _, (h, _) = self.lstm(x)
+        mean, log_std = self.head(h[-1]).chunk(2, dim=-1)
+        return mean, log_std.clamp(-10.0, 2.0)
+
+
+class ClosedLoopDecoder(nn.Module):
+    """π_dec(a_t | s_t, z): an MLP over [s_t, z]."""
+
+    def __init__(self, obs_dim: int, act_dim: int, cfg: SkillConfig) -> None:
+        super().__init__()
+        self.net = make_mlp(
+            obs_dim + cfg.latent_dim,
+            cfg.decoder_hidden,
+            act_dim,
+            cfg.activation,
+            cfg.batch_norm,
+            cfg.decoder_output,
+        )
+
+    def forward(self, states: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """Actions for states (..., obs_dim) and latents (..., n_z) with the same leading shape."""
+        lead = states.shape[:-1]
+        x = torch.cat([states, z], dim=-1).reshape(-1, states.shape[-1] + z.shape[-1])
+        return self.net(x).reshape(*lead, -1)
+
+
+class OpenLoopDecoder(nn.Module):
+    """a_1..a_H from z alone: an LSTM fed z at every step, then a linear map (SPiRL v1)."""
+
+    def __init__(self, act_dim: int, cfg: SkillConfig) -> None:
+        super().__init__()
+        self.horizon = cfg.horizon
+        self.lstm = nn.LSTM(cfg.latent_dim, cfg.decoder_hidden[0], batch_first=True)
+        self.out = nn.Linear(cfg.decoder_hidden[0], act_dim)
+        self.tanh = cfg.decoder_output == "tanh"
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        """(B, H, act_dim) actions of the skill z (B, n_z)."""
+        hidden, _ = self.lstm(z.unsqueeze(1).expand(-1, self.horizon, -1))
+        actions = self.out(hidden)
+        return torch.tanh(actions) if self.tanh else actions
+
+
+@dataclass
+class VAELoss:
+    """One minibatch's loss and its parts (all scalars)."""
+
+    total: torch.Tensor
+    reconstruction: torch.Tensor
+    """The configured reconstruction term (MSE or Gaussian NLL)."""
+    mse: torch.Tensor
+    """Mean squared error per action entry (the comparable reconstruction error)."""
+    kl: torch.Tensor
+    """KL(q ‖ N(0, I)) per segment, summed over latent dims."""
+
+
+class SkillVAE(nn.Module):
+    """Encoder + decoder over H-step segments."""
+
+    def __init__(self, obs_dim: int, act_dim: int, cfg: SkillConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        self.encoder = SkillEncoder(obs_dim, act_dim, cfg)
+        self.closed_loop = cfg.decoder == "closed_loop"
+        self.decoder: nn.Module = (
+            ClosedLoopDecoder(obs_dim, act_dim, cfg)
+            if self.closed_loop
+            else OpenLoopDecoder(act_dim, cfg)
+        )
+
+    def decode(self, states: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """Reconstructed actions (B, H, act_dim) of a segment's states (B, H, obs_dim) (teacher
+        forcing: the closed-loop decoder reads the recorded states)."""
+        if self.closed_loop:
+            return self.decoder(states, z.unsqueeze(1).expand(-1, states.shape[1], -1))
+        return self.decoder(z)
+
+    def loss(
+        self, states: torch.Tensor, actions: torch.Tensor, generator: torch.Generator | None = None
+    ) -> tuple[VAELoss, torch.Tensor]:
+        """The loss of a minibatch and the posterior sample z (B, n_z) it decoded."""
+        mean, log_std = self.encoder(states, actions)
+        noise = torch.randn(mean.shape, generator=generator, dtype=mean.dtype)
+        z = mean + log_std.exp() * noise
+        recon = self.decode(states, z)
+        sq = (recon - actions).pow(2)
+        mse = sq.mean()
+        # gaussian_nll: the unit-variance Gaussian NLL without its constant
+        rec = mse if self.cfg.reconstruction_loss == "mse" else 0.5 * sq.sum(dim=(1, 2)).mean()
+        kl = gaussian_kl(mean, log_std).mean()
+        return VAELoss(rec + self.cfg.beta * kl, rec, mse, kl), z
+
+
+def gaussian_kl(mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """KL(N(μ, σ²) ‖ N(0, I)) per row, summed over the last dim."""
+    return 0.5 * (mean.pow(2) + (2 * log_std).exp() - 1.0 - 2 * log_std).sum(dim=-1)
