@@ -29,5 +29,7 @@ def test_sac_beats_random_on_pendulum(write_suite, tmp_path: Path):
     random_return = score.low  # measured mean return of a uniform random policy (about -1208)
     final = rows[-1]["return"]
     # "well above random": at least half of the way from random to the reward's upper bound (0)
-    assert final > random_return / 2, f"SAC's final eval return {final:.0f} (random {random_return:.0f})"
+    assert final > random_return / 2, (
+        f"SAC's final eval return {final:.0f} (random {random_return:.0f})"
+    )
     assert final > rows[0]["return"] + 300, "no clear improvement over the untrained policy"
