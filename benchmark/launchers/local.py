@@ -16,7 +16,7 @@ import queue
 import signal
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -94,6 +94,34 @@ def skip_finished(
         else:
             todo.append(cell)
     return todo
+
+
+def record_result(
+    summary: Summary,
+    display: Display,
+    cell: Cell,
+    results: Path,
+    fetch: Callable[[], RunResult],
+    lost: str,
+) -> None:
+    """Record a finished cell. If `fetch` raises, its worker was lost (killed, out of memory,
+    retries exhausted): the cell is recorded as failed, in its folder too."""
+    try:
+        result = fetch()
+    except Exception as error:
+        reason = f"{lost}: {type(error).__name__}: {error}"
+        result = RunResult(cell.folder(results), "failed", 0, reason)
+        RunFolder(result.folder).mark_failed(reason, "", 0)
+    summary.results.append((cell, result))
+    display.finished(cell.folder_name, result.status, result.reason)
+
+
+def show_progress(display: Display, name: str, message: Mapping[str, Any]) -> None:
+    """Pass a run's progress message (sent from wherever it runs) to the display."""
+    if message.get("event") == "started":
+        display.started(name)
+    else:
+        display.update(name, message)
 
 
 def launch(
@@ -199,15 +227,14 @@ def _launch_pool(
                 done, _ = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
                 _drain(progress_queue, display)
                 for future in done:
-                    cell = pending.pop(future)
-                    try:
-                        result = future.result()
-                    except Exception as error:  # a worker died (killed, out of memory)
-                        reason = f"worker process lost: {type(error).__name__}: {error}"
-                        result = RunResult(cell.folder(results), "failed", 0, reason)
-                        RunFolder(result.folder).mark_failed(reason, "", 0)
-                    summary.results.append((cell, result))
-                    display.finished(cell.folder_name, result.status, result.reason)
+                    record_result(
+                        summary,
+                        display,
+                        pending.pop(future),
+                        results,
+                        future.result,
+                        "worker process lost",
+                    )
             summary.interrupted = stop.requested
     except KeyboardInterrupt:
         summary.interrupted = True
@@ -227,7 +254,4 @@ def _drain(progress_queue: Any, display: Display) -> None:
             name, message = progress_queue.get_nowait()
         except queue.Empty:
             return
-        if message.get("event") == "started":
-            display.started(name)
-        else:
-            display.update(name, message)
+        show_progress(display, name, message)

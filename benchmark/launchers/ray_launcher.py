@@ -20,11 +20,12 @@ from benchmark.launchers.local import (
     Summary,
     _StopSignal,
     default_workers,
+    record_result,
+    show_progress,
     skip_finished,
 )
 from benchmark.plan import Cell
 from benchmark.runner import RunResult, run_cell
-from benchmark.store import RunFolder
 
 MAX_RETRIES = 3
 
@@ -115,20 +116,16 @@ def launch_ray(
                         name, message = progress.get_nowait()
                     except Empty:
                         break
-                    if message.get("event") == "started":
-                        display.started(name)
-                    else:
-                        display.update(name, message)
+                    show_progress(display, name, message)
                 for ref in ready:
-                    cell = pending.pop(ref)
-                    try:
-                        result = ray.get(ref)
-                    except Exception as error:  # retries exhausted, or the task was cancelled
-                        reason = f"ray task lost: {type(error).__name__}: {error}"
-                        result = RunResult(cell.folder(results), "failed", 0, reason)
-                        RunFolder(result.folder).mark_failed(reason, "", 0)
-                    summary.results.append((cell, result))
-                    display.finished(cell.folder_name, result.status, result.reason)
+
+                    def fetch(ref: Any = ref) -> RunResult:
+                        result: RunResult = ray.get(ref)
+                        return result
+
+                    record_result(
+                        summary, display, pending.pop(ref), results, fetch, "ray task lost"
+                    )
             summary.interrupted = signal_.requested
     except KeyboardInterrupt:
         summary.interrupted = True

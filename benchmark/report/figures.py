@@ -135,6 +135,9 @@ def _interval_axis(
         ax.plot([interval.estimate] * 2, [y - 0.3, y + 0.3], color="k", lw=2)
     ax.set_yticks(range(len(labels)), list(reversed(labels)))
     ax.set_ylim(-0.6, len(labels) - 0.4)
+    # Room on both sides, so that an interval never looks like the whole axis.
+    ax.use_sticky_edges = False  # bars would pin the axis to their left edge
+    ax.margins(x=0.25)
 
 
 def aggregate_plot(
