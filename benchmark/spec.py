@@ -352,6 +352,11 @@ def _check_names_and_overrides(suite: Suite) -> list[tuple[str, str]]:
                 problems += check_overrides(
                     algo, {**base, **values}, f"{where}.{_variant_kind(variant)}", label
                 )
+    if suite.device == "cuda":
+        import torch
+
+        if not torch.cuda.is_available():
+            problems.append(("device", "'cuda' asked for, but torch sees no CUDA device here"))
     if not suite.include_base and not suite.variants:
         problems.append(("include_base", "false with no variants leaves nothing to run"))
     return problems

@@ -90,6 +90,16 @@ def test_unknown_top_level_key_suggests(write_suite):
     assert ("budgt", "unknown key; did you mean budget?") in problems
 
 
+def test_cuda_without_a_gpu_is_refused_before_running(write_suite):
+    import torch
+
+    if torch.cuda.is_available():
+        assert load_suite(write_suite(small_suite(device="cuda"))).device == "cuda"
+        return
+    [(path, message)] = problems_of(write_suite(small_suite(device="cuda")))
+    assert path == "device" and "no CUDA device" in message
+
+
 def test_bad_eval_settings(write_suite):
     [(path, _message)] = problems_of(write_suite(small_suite(eval={"interval": 0})))
     assert path == "eval.interval"
