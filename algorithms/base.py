@@ -22,12 +22,14 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from typing import Any, ClassVar, Protocol
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import gymnasium as gym
 import numpy as np
-import torch
 from pydantic import BaseModel, ConfigDict
+
+if TYPE_CHECKING:  # annotations only: importing the contract (and configs) needs no torch
+    import torch
 
 
 class AlgorithmConfig(BaseModel):

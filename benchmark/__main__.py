@@ -1,4 +1,4 @@
-"""Command line: `python -m benchmark {run,list,report,dataset} ...` (see `--help` of each)."""
+"""Command line: `python -m benchmark {run,list,report,dataset,skills} ...` (see each `--help`)."""
 
 from __future__ import annotations
 
@@ -86,10 +86,12 @@ def _parser() -> argparse.ArgumentParser:
     show.set_defaults(handler=_cmd_list)
 
     from benchmark.report.cli import add_report_command
+    from benchmark.skills_cli import add_skills_command
     from benchmark.tasks.reskill.cli import add_dataset_command
 
     add_report_command(commands)
     add_dataset_command(commands)
+    add_skills_command(commands)
     return parser
 
 

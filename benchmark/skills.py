@@ -282,10 +282,10 @@ def train_skill_model(
                 if iteration % config.prior_lr_decay_every == 0:
                     schedule.step()
                 sums += [
-                    float(vae_loss.total),
-                    float(vae_loss.mse),
-                    float(vae_loss.kl),
-                    float(prior_nll),
+                    float(vae_loss.total.detach()),
+                    float(vae_loss.mse.detach()),
+                    float(vae_loss.kl.detach()),
+                    float(prior_nll.detach()),
                 ]
                 bar.update()
             val = evaluate(model, data, val_starts, config.seed + 1)

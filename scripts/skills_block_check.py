@@ -1,0 +1,168 @@
+"""Skill model on the ReSkill block dataset: held-out reconstruction, prior NLL, closed-loop replay.
+
+    python scripts/skills_block_check.py --episodes 4000 --workers 2 --set epochs=10
+
+1. Builds (or finds) the block dataset (ReSkill's Perlin action noise) and the skill model of the
+   preset (default reskill) in the artifact store, and reads the held-out metrics of its last
+   epoch (reconstruction MSE per action entry, prior NLL in nats per segment).
+2. Collects a separate noise-free block dataset (another seed, so held out from training) and
+   keeps its successful demonstrations.
+3. Replays each one in the data-collection env (PlaceMultiGoal) from the demonstration's own
+   start state (the reset seed the collector drew for it): for k = 0, 1, ..., the demonstration's
+   H-step window starting at k·H (the last window is the final H steps) is encoded to its
+   posterior mean z, and the closed-loop decoder acts for H steps from the env's actual states.
+   A replay succeeds if `info["success"]` holds at any step. The demonstrations' own actions are
+   replayed too, as a check that the env reproduces them.
+
+Prints a JSON report (and writes it with --out).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from algorithms.skills.config import preset_names, resolve_skill_config
+from algorithms.skills.model import SkillModel
+from benchmark.artifacts import ArtifactStore
+from benchmark.skills import read_curves, skill_artifact
+from benchmark.skills_cli import parse_overrides
+from benchmark.tasks.reskill import collect as reskill_collect
+from benchmark.tasks.reskill.tasks import DATA_TASKS, TASK_CLASSES
+
+FAMILY = "blocks"
+
+
+def replay(
+    model: SkillModel, env: Any, obs0: np.ndarray, states: np.ndarray, actions: np.ndarray
+) -> bool:
+    """Whether the decoded skills of one demonstration succeed; the env is reset already (obs0
+    is the reset observation)."""
+    horizon, length = model.horizon, len(actions)
+    starts = [min(k * horizon, length - horizon) for k in range(math.ceil(length / horizon))]
+    with torch.no_grad():
+        z, _ = model.encode(
+            np.stack([states[s : s + horizon] for s in starts]),
+            np.stack([actions[s : s + horizon] for s in starts]),
+        )
+    obs, success, steps = obs0, False, 0
+    for k in range(len(starts)):
+        for _ in range(horizon):
+            if steps >= env.horizon:
+                break
+            with torch.no_grad():
+                action = model.decode(torch.as_tensor(obs)[None], z[k : k + 1])[0].numpy()
+            obs, _, _, _, info = env.step(action)
+            success |= bool(info["success"])
+            steps += 1
+    return success
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=4000, help="training dataset episodes")
+    parser.add_argument("--seed", type=int, default=0, help="training dataset seed")
+    parser.add_argument("--preset", default="reskill", choices=preset_names())
+    parser.add_argument("--set", dest="set_values", action="append", default=[], metavar="K=V")
+    parser.add_argument("--demo-episodes", type=int, default=200, help="noise-free episodes")
+    parser.add_argument("--demo-seed", type=int, default=1000, help="noise-free dataset seed")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--threads", type=int, default=2, help="torch threads for training")
+    parser.add_argument("--root", default="artifacts")
+    parser.add_argument("--out", type=Path, default=None, help="also write the report here")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+
+    overrides = {
+        "dataset_episodes": args.episodes,
+        "dataset_seed": args.seed,
+        **parse_overrides(args.set_values),
+    }
+    config = resolve_skill_config(args.preset, overrides)
+    store = ArtifactStore(args.root)
+    started = time.perf_counter()
+    path = skill_artifact(FAMILY, config, store, workers=args.workers)
+    build_s = time.perf_counter() - started
+    summary = json.loads((path / "summary.json").read_text())
+    curves = read_curves(path / "curves.csv")
+    model = SkillModel.load(path)
+
+    demos_dir = reskill_collect.collect(
+        FAMILY, args.demo_episodes, args.demo_seed, args.workers, args.root, noise=False
+    )
+    demos = reskill_collect.load(demos_dir)
+    env = TASK_CLASSES[DATA_TASKS[FAMILY]]()
+    decoded_ok = recorded_ok = tried = 0
+    for (start, end), (index, _, ok) in zip(
+        demos["episode_bounds"], demos["episode_info"], strict=True
+    ):
+        if not ok:
+            continue
+        states, actions = demos["observations"][start:end], demos["actions"][start:end]
+        env_seed = int(reskill_collect.episode_rng(args.demo_seed, int(index)).integers(2**31 - 1))
+        obs0, _ = env.reset(seed=env_seed)
+        if not np.allclose(obs0, states[0], atol=1e-5):
+            raise RuntimeError(f"demo {index}: the reset does not reproduce its start state")
+        decoded = replay(model, env, obs0, states, actions)
+        env.reset(seed=env_seed)
+        recorded = False
+        for action in actions:
+            _, _, _, _, info = env.step(action)
+            recorded |= bool(info["success"])
+        decoded_ok += decoded
+        recorded_ok += recorded
+        tried += 1
+
+    report = {
+        "family": FAMILY,
+        "preset": args.preset,
+        "overrides": overrides,
+        "skill_artifact": str(path),
+        "dataset": {
+            "episodes": args.episodes,
+            "seed": args.seed,
+            "reference_episodes": reskill_collect.DEFAULT_EPISODES,
+            **summary["episodes"],
+            "segments": summary["segments"],
+        },
+        "held_out": {
+            "recon_mse": curves[-1]["val_recon_mse"],
+            "prior_nll": curves[-1]["val_prior_nll"],
+            "kl": curves[-1]["val_kl"],
+            "first_epoch_recon_mse": curves[0]["val_recon_mse"],
+            "first_epoch_prior_nll": curves[0]["val_prior_nll"],
+        },
+        "epochs": len(curves),
+        "iterations": summary["iterations"],
+        "build_seconds_this_call": round(build_s, 1),
+        "replay": {
+            "demo_episodes": args.demo_episodes,
+            "demo_seed": args.demo_seed,
+            "successful_noise_free_demos": tried,
+            "decoded_skill_successes": decoded_ok,
+            "decoded_success_rate": decoded_ok / max(tried, 1),
+            "recorded_action_successes": recorded_ok,
+        },
+    }
+    text = json.dumps(report, indent=1)
+    print(text)
+    if args.out is not None:
+        args.out.write_text(text + "\n")
+    target = report["replay"]["decoded_success_rate"] >= 0.7
+    print(
+        f"replay success {decoded_ok}/{tried}: target 70% {'met' if target else 'NOT met'}",
+        file=sys.stderr,
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,112 @@
+"""The skill priors and configs: the flow's inverse undoes its forward pass, and every prior's
+log-density equals the change-of-variables formula with a numerically computed Jacobian."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from pydantic import ValidationError
+
+from algorithms.skills.config import PRESETS, SkillConfig, SkillSelection, resolve_skill_config
+from algorithms.skills.priors import ConditionalRealNVP, GaussianMLPPrior, SkillPrior
+
+OBS = 5
+
+
+def _random_flow(latent: int = 4) -> ConditionalRealNVP:
+    cfg = resolve_skill_config("reskill", {"latent_dim": latent, "flow_hidden": 32})
+    torch.manual_seed(0)
+    flow = ConditionalRealNVP(OBS, cfg).double()
+    with torch.no_grad():  # leave the identity init: a non-trivial map
+        for p in flow.parameters():
+            p.normal_(0.0, 0.15)
+    return flow
+
+
+def _gaussian_prior() -> GaussianMLPPrior:
+    cfg = resolve_skill_config("spirl", {"prior_layers": 2, "prior_hidden": 16})
+    torch.manual_seed(1)
+    return GaussianMLPPrior(OBS, cfg).double()
+
+
+def _numerical_log_det(prior: SkillPrior, z: torch.Tensor, s: torch.Tensor, eps: float = 1e-6):
+    """log |det ∂n/∂z| from central finite differences, one row at a time."""
+    out = []
+    for zi, si in zip(z, s, strict=True):
+        cols = []
+        for j in range(len(zi)):
+            step = torch.zeros_like(zi)
+            step[j] = eps
+            plus = prior(zi[None] + step, si[None])[0][0]
+            minus = prior(zi[None] - step, si[None])[0][0]
+            cols.append((plus - minus) / (2 * eps))
+        jacobian = torch.stack(cols, dim=1)
+        out.append(torch.linalg.slogdet(jacobian)[1])
+    return torch.stack(out)
+
+
+@pytest.mark.parametrize("latent", [4, 3])
+def test_flow_inverse_undoes_forward(latent: int) -> None:
+    flow = _random_flow(latent)
+    g = torch.Generator().manual_seed(0)
+    z = torch.randn(64, latent, generator=g, dtype=torch.float64) * 2
+    s = torch.randn(64, OBS, generator=g, dtype=torch.float64)
+    with torch.no_grad():
+        n, _ = flow(z, s)
+        assert not torch.allclose(n, z, atol=1e-3)  # the map is not the identity
+        torch.testing.assert_close(flow.inverse(n, s), z, atol=1e-9, rtol=1e-9)
+        torch.testing.assert_close(flow(flow.inverse(z, s), s)[0], z, atol=1e-9, rtol=1e-9)
+
+
+@pytest.mark.parametrize("make", [_random_flow, _gaussian_prior], ids=["flow", "gaussian"])
+def test_log_prob_is_change_of_variables(make) -> None:
+    prior = make()
+    g = torch.Generator().manual_seed(1)
+    z = torch.randn(8, prior.latent_dim, generator=g, dtype=torch.float64)
+    s = torch.randn(8, OBS, generator=g, dtype=torch.float64)
+    with torch.no_grad():
+        n, log_det = prior(z, s)
+        numeric = _numerical_log_det(prior, z, s)
+        torch.testing.assert_close(log_det, numeric, atol=1e-6, rtol=1e-6)
+        expected = -0.5 * n.pow(2).sum(-1) - 0.5 * prior.latent_dim * math.log(2 * math.pi)
+        torch.testing.assert_close(prior.log_prob(z, s), expected + numeric, atol=1e-6, rtol=1e-6)
+
+
+def test_gaussian_prior_density_matches_torch() -> None:
+    prior = _gaussian_prior()
+    s = torch.randn(6, OBS, dtype=torch.float64)
+    z = torch.randn(6, prior.latent_dim, dtype=torch.float64)
+    with torch.no_grad():
+        mean, log_std = prior.distribution(s)
+        ref = torch.distributions.Normal(mean, log_std.exp()).log_prob(z).sum(-1)
+        torch.testing.assert_close(prior.log_prob(z, s), ref)
+        sample = prior.sample(s, torch.Generator().manual_seed(0))
+        assert sample.shape == z.shape
+
+
+def test_presets_match_the_reference() -> None:
+    spirl, reskill = resolve_skill_config("spirl"), resolve_skill_config("reskill")
+    assert (spirl.latent_dim, spirl.beta, spirl.horizon) == (10, 1e-2, 10)
+    assert spirl.prior == "gaussian_mlp"
+    assert (reskill.latent_dim, reskill.beta, reskill.prior) == (4, 1e-8, "flow")
+    assert (reskill.flow_couplings, reskill.flow_hidden) == (4, 512)
+    assert resolve_skill_config("spirl_open_loop").decoder == "open_loop"
+    assert {spirl.batch_size, reskill.batch_size} == {128}
+    for values in PRESETS.values():
+        assert set(values) <= set(SkillConfig.model_fields)
+
+
+def test_overrides_are_validated() -> None:
+    assert resolve_skill_config("reskill", {"epochs": 3}).epochs == 3
+    with pytest.raises(ValidationError):
+        resolve_skill_config("reskill", {"epochz": 3})
+    with pytest.raises(ValidationError):
+        resolve_skill_config("reskill", {"beta": -1.0})
+    with pytest.raises(ValueError, match="did you mean reskill"):
+        resolve_skill_config("reskil")
+    with pytest.raises(ValidationError):  # a suite's selection is checked when it is validated
+        SkillSelection(preset="spirl", overrides={"latent": 3})
+    assert SkillSelection(preset="spirl", overrides={"epochs": 2}).resolve().epochs == 2
+    assert all(f.description for f in SkillConfig.model_fields.values())

@@ -1,0 +1,98 @@
+"""Training the skill model on a synthetic segment dataset: the VAE reaches a low held-out
+reconstruction error, the prior's NLL falls, and the saved model loads back to the same outputs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from algorithms.skills.config import resolve_skill_config
+from algorithms.skills.model import SkillModel
+from benchmark.artifacts import ArtifactStore
+from benchmark.skills import (
+    SegmentData,
+    build_skills,
+    read_curves,
+    synthetic_dataset,
+    write_synthetic_dataset,
+)
+
+FAST = {"lr": 1e-3, "flow_hidden": 64, "epochs": 8}
+
+
+@pytest.fixture(scope="module")
+def fitted(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    store = ArtifactStore(tmp_path_factory.mktemp("skills"))
+    dataset = synthetic_dataset(store, episodes=300)
+    config = resolve_skill_config("reskill", FAST)
+    return dataset, build_skills(dataset, config, store, progress=False)
+
+
+def test_vae_fits_held_out_segments(fitted: tuple[Path, Path]) -> None:
+    dataset, path = fitted
+    data = SegmentData(dataset)
+    _, val_eps = data.split(0.1, 0)
+    _, actions = data.gather(data.segment_starts(val_eps, 10), 10)
+    variance = float(np.var(actions))
+    curves = read_curves(path / "curves.csv")
+    assert len(curves) == FAST["epochs"]
+    assert curves[-1]["val_recon_mse"] < 0.05 * variance, (curves[-1], variance)
+    assert curves[-1]["val_recon_mse"] < 0.2 * curves[0]["val_recon_mse"]
+    assert (path / "curves.png").stat().st_size > 0
+
+
+def test_prior_nll_falls(fitted: tuple[Path, Path]) -> None:
+    curves = read_curves(fitted[1] / "curves.csv")
+    assert curves[-1]["train_prior_nll"] < curves[0]["train_prior_nll"] - 1.0
+    assert curves[-1]["val_prior_nll"] < curves[0]["val_prior_nll"] - 1.0
+
+
+def test_model_roundtrip_and_interface(fitted: tuple[Path, Path], tmp_path: Path) -> None:
+    dataset, path = fitted
+    model = SkillModel.load(path)
+    data = SegmentData(dataset)
+    states, actions = data.gather(np.arange(5), 10)
+    with torch.no_grad():
+        mean, _ = model.encode(states, actions)
+        recon = model.decode_sequence(mean, states)
+        step = model.decode(states[:, 0], mean)
+        torch.testing.assert_close(step, recon[:, 0])
+        n = torch.randn(5, model.latent_dim, generator=torch.Generator().manual_seed(0))
+        z = model.prior_inverse(n, states[:, 0])
+        back, _ = model.prior_forward(z, states[:, 0])
+        torch.testing.assert_close(back, n, atol=1e-4, rtol=1e-4)
+        assert model.prior_sample(states[:, 0]).shape == (5, 4)
+        model.save(tmp_path / "copy")
+        again = SkillModel.load(tmp_path / "copy")
+        torch.testing.assert_close(again.decode(states[:, 0], mean), step)
+    assert float(np.abs(recon.numpy() - actions).mean()) < 0.2
+
+
+@pytest.mark.parametrize("preset", ["spirl", "spirl_open_loop"])
+def test_other_presets_train(preset: str, tmp_path: Path) -> None:
+    write_synthetic_dataset(tmp_path / "data", episodes=60)
+    from benchmark.skills import train_skill_model
+
+    config = resolve_skill_config(
+        preset,
+        {
+            "epochs": 2,
+            "decoder_hidden": [32] * (1 if preset == "spirl_open_loop" else 2),
+            "prior_layers": 2,
+        },
+    )
+    summary = train_skill_model(
+        tmp_path / "data", config, tmp_path / "out", progress=False, plot=False
+    )
+    assert np.isfinite(summary["final"]["val_recon_mse"])
+    model = SkillModel.load(tmp_path / "out")
+    z = torch.zeros(3, 10)
+    if preset == "spirl_open_loop":
+        assert model.decode_sequence(z).shape == (3, 10, 4)
+        with pytest.raises(ValueError):
+            model.decode(torch.zeros(3, 8), z)
+    else:
+        assert model.decode(torch.zeros(3, 8), z).shape == (3, 4)
