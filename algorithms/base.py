@@ -97,7 +97,10 @@ class Algorithm(ABC):
 
     config_class: ClassVar[type[AlgorithmConfig]]
     needs_skills: ClassVar[bool] = False
-    """Whether the harness must provide a skill model (skill-based methods)."""
+    """Whether the harness must provide a skill model (skill-based methods). If so, the config has
+    a `skills` field (an `algorithms.skills.config.SkillSelection`: preset + overrides), the task a
+    `data_family`, and the constructor gets `skills=` the trained `SkillModel`, built on demand
+    from that family's demonstration dataset (once, cached under a content hash)."""
 
     def __init__(
         self,
@@ -106,12 +109,14 @@ class Algorithm(ABC):
         action_space: gym.spaces.Box,
         seed: int,
         device: torch.device,
+        skills: Any | None = None,
     ) -> None:
         self.config = config
         self.observation_space = observation_space
         self.action_space = action_space
         self.seed = seed
         self.device = device
+        self.skills = skills
 
     @abstractmethod
     def train(self, ctx: TrainContext) -> None:

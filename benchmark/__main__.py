@@ -56,6 +56,12 @@ def _parser() -> argparse.ArgumentParser:
         "--set algorithms.sac.batch_size=64 (VALUE is YAML); repeatable",
     )
     run.add_argument(
+        "--artifacts",
+        type=Path,
+        default=Path("artifacts"),
+        help="artifact store for datasets and skill models (default: artifacts/)",
+    )
+    run.add_argument(
         "--launcher",
         choices=["local", "ray"],
         default="local",
@@ -98,6 +104,7 @@ def _parser() -> argparse.ArgumentParser:
 def _cmd_run(args: argparse.Namespace) -> int:
     from benchmark.launchers.local import launch
     from benchmark.plan import expand
+    from benchmark.runner import RunOptions
     from benchmark.spec import SuiteError, load_suite
     from benchmark.store import write_json
 
@@ -136,15 +143,15 @@ def _cmd_run(args: argparse.Namespace) -> int:
             ],
         },
     )
+    # absolute: pool workers and Ray nodes may not share this process's working directory
+    options = RunOptions(suite.checkpoint.keep, args.artifacts.resolve())
     if args.launcher == "ray":
         from benchmark.launchers.display import Display
         from benchmark.launchers.ray_launcher import launch_ray
 
-        summary = launch_ray(cells, results, suite.checkpoint.keep, Display(len(cells)))
+        summary = launch_ray(cells, results, options, Display(len(cells)))
     else:
-        summary = launch(
-            cells, results, workers=args.workers, keep_checkpoint=suite.checkpoint.keep
-        )
+        summary = launch(cells, results, workers=args.workers, options=options)
     done = summary.count("done") + summary.count("skipped")
     print(
         f"{done}/{len(cells)} cells done ({summary.count('skipped')} were done already), "

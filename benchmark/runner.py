@@ -19,15 +19,15 @@ from typing import Any
 import gymnasium as gym
 import torch
 
-from algorithms.base import Algorithm
+from algorithms.base import Algorithm, AlgorithmConfig
 from algorithms.registry import get_algorithm
 from benchmark import provenance
-from benchmark.artifacts import content_hash
+from benchmark.artifacts import ArtifactStore, content_hash
 from benchmark.context import BudgetEnv, RunContext
 from benchmark.evaluation import evaluate
 from benchmark.seeding import get_rng_states, seed_everything, set_rng_states
 from benchmark.store import RunFolder, read_json, write_json
-from benchmark.tasks import get_task
+from benchmark.tasks import TaskSpec, get_task
 
 ProgressFn = Callable[[Mapping[str, Any]], None]
 PROGRESS_PERIOD_S = 1.0
@@ -46,6 +46,16 @@ class RunResult:
     reason: str = ""
 
 
+@dataclass(frozen=True)
+class RunOptions:
+    """How to run a cell, beyond its resolved config (none of it changes the results)."""
+
+    keep_checkpoint: bool = False
+    """Keep the last checkpoint after the run finishes (it holds the replay buffer: large)."""
+    artifacts: Path = Path("artifacts")
+    """The artifact store that datasets and skill models are taken from, or built into."""
+
+
 def resolve_device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
@@ -60,7 +70,7 @@ def run_cell(
     *,
     progress: ProgressFn | None = None,
     should_stop: Callable[[], bool] = lambda: False,
-    keep_checkpoint: bool = False,
+    options: RunOptions = RunOptions(),
 ) -> RunResult:
     """Run (or resume, or skip) the cell described by `resolved` in `folder`."""
     run = RunFolder(folder)
@@ -74,9 +84,9 @@ def run_cell(
             )
     else:
         run.write_config(resolved)
-    session = _Session(resolved, run, progress, should_stop)
+    session = _Session(resolved, run, progress, should_stop, options.artifacts)
     try:
-        session.execute(keep_checkpoint)
+        session.execute(options.keep_checkpoint)
     except RunInterrupted:
         return RunResult(run.path, "interrupted", session.steps)
     except Exception as error:
@@ -95,8 +105,10 @@ class _Session:
         run: RunFolder,
         progress: ProgressFn | None,
         should_stop: Callable[[], bool],
+        artifacts: Path,
     ) -> None:
         self.resolved = resolved
+        self.artifacts = artifacts
         self.run = run
         self.progress = progress
         self.should_stop = should_stop
@@ -142,7 +154,11 @@ class _Session:
             raise TypeError(
                 f"task {task.name!r} must have Box spaces, has {obs_space}, {act_space}"
             )
-        self.algo = entry.cls(config, obs_space, act_space, self.seed, device)
+        if entry.cls.needs_skills:
+            skills = self._skill_model(task, config, device)
+            self.algo = entry.cls(config, obs_space, act_space, self.seed, device, skills=skills)
+        else:
+            self.algo = entry.cls(config, obs_space, act_space, self.seed, device)
         checkpoint = self.run.load_checkpoint()
         if checkpoint is not None:
             self._restore(checkpoint)
@@ -175,6 +191,28 @@ class _Session:
         )
         if not keep_checkpoint and self.run.checkpoint.exists():
             self.run.checkpoint.unlink()
+
+    def _skill_model(self, task: TaskSpec, config: AlgorithmConfig, device: torch.device) -> Any:
+        """The trained skill model an algorithm with `needs_skills` asked for (built on demand)."""
+        from algorithms.skills.config import SkillSelection
+        from benchmark.skills import get_skill_model
+
+        selection = getattr(config, "skills", None)
+        if not isinstance(selection, SkillSelection):
+            raise TypeError(
+                f"{type(config).__name__} needs skills but has no `skills: SkillSelection` field"
+            )
+        if task.data_family is None:
+            raise ValueError(
+                f"task {task.name!r} has no demonstration-data family to learn skills from"
+            )
+        return get_skill_model(
+            task.data_family,
+            selection.preset,
+            selection.overrides,
+            ArtifactStore(self.artifacts),
+            device=device,
+        )
 
     # -- hooks called by the training env -----------------------------------------------------
 

@@ -318,6 +318,17 @@ def _check_names_and_overrides(suite: Suite) -> list[tuple[str, str]]:
             problems.append((f"tasks[{i}]", _unknown(error)))
         except Exception as error:  # a task family that cannot build this name says why
             problems.append((f"tasks[{i}]", f"task {task!r} cannot be used: {error}"))
+    skill_users = [name for name in suite.algorithms if _needs_skills(name)]
+    for i, task in enumerate(suite.tasks):
+        family = _data_family(task)
+        for name in skill_users if family is None else []:
+            problems.append(
+                (
+                    f"tasks[{i}]",
+                    f"{name!r} learns from skills, but task {task!r} has no demonstration-data "
+                    "family to extract them from",
+                )
+            )
     if len(set(suite.seeds)) != len(suite.seeds):
         problems.append(("seeds", "seeds must be distinct"))
     known: list[str] = []
@@ -364,6 +375,20 @@ def _check_names_and_overrides(suite: Suite) -> list[tuple[str, str]]:
 
 def _variant_kind(variant: Variant) -> str:
     return "overrides" if variant.overrides is not None else "grid" if variant.grid else "random"
+
+
+def _needs_skills(algorithm: str) -> bool:
+    try:
+        return get_algorithm(algorithm).cls.needs_skills
+    except UnknownNameError:
+        return False  # reported as unknown elsewhere
+
+
+def _data_family(task: str) -> str | None:
+    try:
+        return get_task(task).data_family
+    except Exception:  # unknown or unusable: reported elsewhere
+        return ""
 
 
 def did_you_mean(options: Sequence[str]) -> str:

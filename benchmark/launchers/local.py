@@ -27,7 +27,7 @@ import torch
 
 from benchmark.launchers.display import Display
 from benchmark.plan import Cell
-from benchmark.runner import RunResult, run_cell
+from benchmark.runner import RunOptions, RunResult, run_cell
 from benchmark.store import RunFolder
 
 
@@ -128,24 +128,25 @@ def launch(
     cells: Sequence[Cell],
     results: Path,
     workers: int | None = None,
-    keep_checkpoint: bool = False,
+    options: RunOptions | None = None,
     display: Display | None = None,
 ) -> Summary:
     """Run every cell not done yet; return what happened to each."""
     workers = max(1, min(workers or default_workers(), max(len(cells), 1)))
     display = display or Display(len(cells))
+    options = options or RunOptions()
     summary = Summary()
     todo = skip_finished(cells, results, summary, display)
     with display:
         if workers == 1:
-            _launch_here(todo, results, keep_checkpoint, display, summary)
+            _launch_here(todo, results, options, display, summary)
         else:
-            _launch_pool(todo, results, workers, keep_checkpoint, display, summary)
+            _launch_pool(todo, results, workers, options, display, summary)
     return summary
 
 
 def _launch_here(
-    cells: Sequence[Cell], results: Path, keep: bool, display: Display, summary: Summary
+    cells: Sequence[Cell], results: Path, options: RunOptions, display: Display, summary: Summary
 ) -> None:
     torch.set_num_threads(TORCH_THREADS)
     with _StopSignal(display.stopping) as stop:
@@ -160,7 +161,7 @@ def _launch_here(
                 cell.folder(results),
                 progress=functools.partial(display.update, name),
                 should_stop=lambda: stop.requested,
-                keep_checkpoint=keep,
+                options=options,
             )
             summary.results.append((cell, result))
             display.finished(name, result.status, result.reason)
@@ -180,7 +181,9 @@ def _init_worker(progress_queue: Any, stop_event: Any, threads: int) -> None:
     torch.set_num_threads(threads)
 
 
-def _run_in_worker(resolved: dict[str, Any], folder: str, name: str, keep: bool) -> RunResult:
+def _run_in_worker(
+    resolved: dict[str, Any], folder: str, name: str, options: RunOptions
+) -> RunResult:
     if _worker_stop.is_set():
         return RunResult(Path(folder), "interrupted")
     _worker_queue.put((name, {"event": "started"}))
@@ -189,7 +192,7 @@ def _run_in_worker(resolved: dict[str, Any], folder: str, name: str, keep: bool)
         Path(folder),
         progress=lambda msg: _worker_queue.put((name, dict(msg))),
         should_stop=_worker_stop.is_set,
-        keep_checkpoint=keep,
+        options=options,
     )
 
 
@@ -197,7 +200,7 @@ def _launch_pool(
     cells: Sequence[Cell],
     results: Path,
     workers: int,
-    keep: bool,
+    options: RunOptions,
     display: Display,
     summary: Summary,
 ) -> None:
@@ -220,7 +223,11 @@ def _launch_pool(
         with _StopSignal(request_stop) as stop:
             for cell in cells:
                 future = pool.submit(
-                    _run_in_worker, cell.resolved, str(cell.folder(results)), cell.folder_name, keep
+                    _run_in_worker,
+                    cell.resolved,
+                    str(cell.folder(results)),
+                    cell.folder_name,
+                    options,
                 )
                 pending[future] = cell
             while pending:

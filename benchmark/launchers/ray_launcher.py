@@ -25,13 +25,18 @@ from benchmark.launchers.local import (
     skip_finished,
 )
 from benchmark.plan import Cell
-from benchmark.runner import RunResult, run_cell
+from benchmark.runner import RunOptions, RunResult, run_cell
 
 MAX_RETRIES = 3
 
 
 def _remote_run(
-    resolved: dict[str, Any], folder: str, name: str, keep: bool, progress: Any, stop: Any
+    resolved: dict[str, Any],
+    folder: str,
+    name: str,
+    options: RunOptions,
+    progress: Any,
+    stop: Any,
 ) -> RunResult:
     """Runs on a Ray worker."""
     import ray
@@ -46,7 +51,7 @@ def _remote_run(
         Path(folder),
         progress=lambda msg: progress.put_nowait((name, dict(msg))),
         should_stop=lambda: bool(ray.get(stop.is_set.remote())),
-        keep_checkpoint=keep,
+        options=options,
     )
 
 
@@ -64,7 +69,7 @@ class _StopFlag:
 
 
 def launch_ray(
-    cells: Sequence[Cell], results: Path, keep_checkpoint: bool, display: Display
+    cells: Sequence[Cell], results: Path, options: RunOptions, display: Display
 ) -> Summary:
     try:
         import ray
@@ -104,7 +109,7 @@ def launch_ray(
                     cell.resolved,
                     str(cell.folder(results)),
                     cell.folder_name,
-                    keep_checkpoint,
+                    options,
                     progress,
                     stop,
                 )
