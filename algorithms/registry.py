@@ -64,7 +64,7 @@ class AlgorithmEntry:
 ALGORITHMS: Registry[AlgorithmEntry] = Registry("algorithm", "benchmark.algorithms")
 
 # Modules that register the built-in algorithms when imported.
-_BUILTIN_MODULES = ("algorithms.sac",)
+_BUILTIN_MODULES = ("algorithms.sac", "algorithms.spirl")
 _builtins_loaded = False
 
 
