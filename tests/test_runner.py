@@ -139,6 +139,10 @@ def test_stop_request_checkpoints_and_resume_matches(write_suite, tmp_path):
     second = run_cell(cell.resolved, folder)
     assert second.status == "done"
     assert eval_table(folder) == eval_table(full.folder)
+    # the training diagnostics too (losses, α): a stricter check than the evaluation rows
+    assert (folder / "diagnostics.jsonl").read_text() == (
+        full.folder / "diagnostics.jsonl"
+    ).read_text()
     sessions = json.loads(RunFolder(folder).provenance.read_text())["sessions"]
     assert [s["resumed_at_step"] for s in sessions] == [0, 600]
 
@@ -191,7 +195,9 @@ def test_sigkill_mid_run_resumes_to_identical_rows(write_suite, tmp_path):
         [*command, "--results", str(results)], check=True, env=env, capture_output=True, timeout=600
     )
     assert (folder / "done.json").exists()
-    assert eval_table(folder) == eval_table(only_run(tmp_path / "full"))
+    full = only_run(tmp_path / "full")
+    assert eval_table(folder) == eval_table(full)
+    assert (folder / "diagnostics.jsonl").read_text() == (full / "diagnostics.jsonl").read_text()
     sessions = json.loads((folder / "provenance.json").read_text())["sessions"]
     assert len(sessions) == 2 and sessions[1]["resumed_at_step"] >= 800
 
