@@ -40,7 +40,7 @@ from pydantic import Field
 from torch import nn
 
 from algorithms.base import Algorithm, AlgorithmConfig, TrainContext
-from algorithms.common.networks import squash_gaussian
+from algorithms.common.networks import SquashedGaussianPolicy
 from algorithms.common.replay import Batch, ReplayBuffer
 from algorithms.common.sac_core import SACCore, _adam
 from algorithms.registry import register_algorithm
@@ -136,18 +136,15 @@ def monte_carlo_kl(
     )
 
 
-class PriorInitPolicy(nn.Module):
+class PriorInitPolicy(SquashedGaussianPolicy):
     """The HL policy π(u|s) = N(μ(s), σ(s)), z = z_scale·tanh(u): a copy of the skill prior's MLP
     (raw observations in, normalised with the skill model's statistics as the prior's are).
 
-    It has `SquashedGaussianActor`'s interface (`forward`, `sample`, `sample_action`,
-    `deterministic`), so `SACCore` uses it as its actor, plus `sample_with_distribution`."""
+    A `SquashedGaussianPolicy` (as SAC's actor: `sample`, `sample_action`, `deterministic`), so
+    `SACCore` uses it as its actor, plus `sample_with_distribution` for the KL."""
 
     obs_mean: torch.Tensor
     obs_std: torch.Tensor
-    center: torch.Tensor
-    scale: torch.Tensor
-
     def __init__(
         self,
         skills: SkillModel,
@@ -184,25 +181,6 @@ class PriorInitPolicy(nn.Module):
         noise = torch.randn(mean.shape, generator=generator, device=mean.device, dtype=mean.dtype)
         z = torch.tanh(torch.addcmul(mean, log_std.exp(), noise)) * self.scale
         return z, mean, log_std
-
-    def sample(
-        self, obs: torch.Tensor, generator: torch.Generator | None = None
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """A reparameterised z and its log-density (tanh change of variables included)."""
-        mean, log_std = self(obs)
-        noise = torch.randn(mean.shape, generator=generator, device=mean.device, dtype=mean.dtype)
-        z, log_prob, _ = squash_gaussian(mean, log_std, noise, self.scale, self.center)
-        return z, log_prob
-
-    def sample_action(
-        self, obs: torch.Tensor, generator: torch.Generator | None = None
-    ) -> torch.Tensor:
-        """A sampled z (for acting)."""
-        return self.sample_with_distribution(obs, generator)[0]
-
-    def deterministic(self, obs: torch.Tensor) -> torch.Tensor:
-        """z_scale·tanh(mean) (the evaluation skill)."""
-        return torch.tanh(self(obs)[0]) * self.scale
 
 
 class SPiRLCore(SACCore):

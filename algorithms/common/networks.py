@@ -81,7 +81,45 @@ def squash_gaussian(
     return torch.addcmul(center, torch.tanh(u), scale), log_prob, u
 
 
-class SquashedGaussianActor(nn.Module):
+class SquashedGaussianPolicy(nn.Module):
+    """What every tanh-squashed Gaussian policy shares: given `forward(obs) -> (mean, log_std)` of
+    the pre-tanh Gaussian and the `center`/`scale` buffers of the box, sampling with and without
+    the log-density, and the deterministic (squashed-mean) action. SAC's actor and SPiRL's
+    high-level policy are both one."""
+
+    center: torch.Tensor
+    scale: torch.Tensor
+
+    def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        raise NotImplementedError
+
+    def sample(
+        self, obs: torch.Tensor, generator: torch.Generator | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """A reparameterised action in the box and its log-density (summed over action dims);
+        the noise comes from `generator` (torch's global RNG if None)."""
+        mean, log_std = self(obs)
+        noise = torch.randn(mean.shape, generator=generator, device=mean.device, dtype=mean.dtype)
+        action, log_prob, _ = squash_gaussian(mean, log_std, noise, self.scale, self.center)
+        return action, log_prob
+
+    def sample_action(
+        self, obs: torch.Tensor, generator: torch.Generator | None = None
+    ) -> torch.Tensor:
+        """The action of `sample` (same noise draw) without its log-density: cheaper, for acting."""
+        mean, log_std = self(obs)
+        noise = torch.randn(mean.shape, generator=generator, device=mean.device, dtype=mean.dtype)
+        return torch.addcmul(
+            self.center, torch.tanh(torch.addcmul(mean, log_std.exp(), noise)), self.scale
+        )
+
+    def deterministic(self, obs: torch.Tensor) -> torch.Tensor:
+        """The squashed mean, `center + scale * tanh(mean)` (the evaluation action)."""
+        mean, _ = self(obs)
+        return torch.tanh(mean) * self.scale + self.center
+
+
+class SquashedGaussianActor(SquashedGaussianPolicy):
     """A tanh-squashed diagonal Gaussian policy over a box, as in SAC.
 
     The trunk `mlp(obs_dim, hidden)` ends in one linear head giving the mean and the log-std of the
@@ -89,9 +127,6 @@ class SquashedGaussianActor(nn.Module):
     action (differentiable in the parameters) with its log-density; `deterministic` is the squashed
     mean. Actions are rescaled from (-1, 1) to [low, high].
     """
-
-    center: torch.Tensor
-    scale: torch.Tensor
 
     def __init__(
         self,
@@ -121,31 +156,6 @@ class SquashedGaussianActor(nn.Module):
         """The pre-tanh Gaussian's mean and clamped log-std."""
         mean, log_std = self.head(self.trunk(obs)).chunk(2, dim=-1)
         return mean, log_std.clamp(self.log_std_min, self.log_std_max)
-
-    def sample(
-        self, obs: torch.Tensor, generator: torch.Generator | None = None
-    ) -> tuple[torch.Tensor, torch.Tensor]:
-        """A reparameterised action in the box and its log-density (summed over action dims);
-        the noise comes from `generator` (torch's global RNG if None)."""
-        mean, log_std = self(obs)
-        noise = torch.randn(mean.shape, generator=generator, device=mean.device, dtype=mean.dtype)
-        action, log_prob, _ = squash_gaussian(mean, log_std, noise, self.scale, self.center)
-        return action, log_prob
-
-    def sample_action(
-        self, obs: torch.Tensor, generator: torch.Generator | None = None
-    ) -> torch.Tensor:
-        """The action of `sample` (same noise draw) without its log-density: cheaper, for acting."""
-        mean, log_std = self(obs)
-        noise = torch.randn(mean.shape, generator=generator, device=mean.device, dtype=mean.dtype)
-        return torch.addcmul(
-            self.center, torch.tanh(torch.addcmul(mean, log_std.exp(), noise)), self.scale
-        )
-
-    def deterministic(self, obs: torch.Tensor) -> torch.Tensor:
-        """The squashed mean, `center + scale * tanh(mean)` (the evaluation action)."""
-        mean, _ = self(obs)
-        return torch.tanh(mean) * self.scale + self.center
 
 
 class EnsembleLinear(nn.Module):
