@@ -145,6 +145,7 @@ class PriorInitPolicy(SquashedGaussianPolicy):
 
     obs_mean: torch.Tensor
     obs_std: torch.Tensor
+
     def __init__(
         self,
         skills: SkillModel,
