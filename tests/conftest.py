@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import yaml
+
+from algorithms.base import Algorithm, FunctionPolicy, Policy, TrainContext
 
 # One torch thread in tests: the same numbers whatever the core count, and no oversubscription.
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -43,3 +46,29 @@ def write_suite(tmp_path: Path) -> Callable[..., Path]:
         return path
 
     return write
+
+
+class RandomActingAlgorithm(Algorithm):
+    """Test helper: acts uniformly at random, evaluates the zero action and holds no state.
+    Subclasses set `config_class` and may add work after each env step in `on_step`."""
+
+    def train(self, ctx: TrainContext) -> None:
+        while not ctx.done:
+            ctx.env.reset()
+            done = False
+            while not done and not ctx.done:
+                *_, terminated, truncated, _ = ctx.env.step(ctx.env.action_space.sample())
+                done = terminated or truncated
+                self.on_step(ctx)
+
+    def on_step(self, ctx: TrainContext) -> None:
+        pass
+
+    def eval_policy(self) -> Policy:
+        return FunctionPolicy(lambda obs: np.zeros(self.action_space.shape, np.float32))
+
+    def state_dict(self) -> dict[str, Any]:
+        return {}
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        pass

@@ -10,21 +10,18 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
-import numpy as np
 import pytest
 
-from algorithms.base import Algorithm, AlgorithmConfig, FunctionPolicy, Policy, TrainContext
+from algorithms.base import AlgorithmConfig, TrainContext
 from algorithms.registry import ALGORITHMS, register_algorithm
 from benchmark.__main__ import main
 from benchmark.plan import expand
 from benchmark.runner import run_cell
 from benchmark.spec import load_suite
 from benchmark.store import RunFolder
-from tests.conftest import small_suite
+from tests.conftest import RandomActingAlgorithm, small_suite
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -50,29 +47,14 @@ class NaNConfig(AlgorithmConfig):
 if "test_nan" not in ALGORITHMS:
 
     @register_algorithm("test_nan")
-    class NaNAlgorithm(Algorithm):
+    class NaNAlgorithm(RandomActingAlgorithm):
         """Acts at random and logs a NaN loss at `fail_at` (tests failure recording)."""
 
         config_class = NaNConfig
 
-        def train(self, ctx: TrainContext) -> None:
-            while not ctx.done:
-                ctx.env.reset()
-                done = False
-                while not done and not ctx.done:
-                    *_, terminated, truncated, _ = ctx.env.step(ctx.env.action_space.sample())
-                    done = terminated or truncated
-                    loss = float("nan") if ctx.steps >= self.config.fail_at else 1.0
-                    ctx.log({"loss": loss})
-
-        def eval_policy(self) -> Policy:
-            return FunctionPolicy(lambda obs: np.zeros(self.action_space.shape, np.float32))
-
-        def state_dict(self) -> dict[str, Any]:
-            return {}
-
-        def load_state_dict(self, state: Mapping[str, Any]) -> None:
-            pass
+        def on_step(self, ctx: TrainContext) -> None:
+            loss = float("nan") if ctx.steps >= self.config.fail_at else 1.0
+            ctx.log({"loss": loss})
 
 
 def test_same_seed_same_evaluation_rows(write_suite, tmp_path):

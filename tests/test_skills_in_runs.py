@@ -3,18 +3,17 @@ built on demand into the artifact store (dataset, then skills) and reused by lat
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
 from pydantic import Field
 
-from algorithms.base import Algorithm, AlgorithmConfig, FunctionPolicy, Policy, TrainContext
+from algorithms.base import AlgorithmConfig, TrainContext
 from algorithms.registry import ALGORITHMS, register_algorithm
 from algorithms.skills.config import SkillSelection
 from algorithms.skills.model import SkillModel
 from benchmark.__main__ import main
 from benchmark.spec import SuiteError, validate_suite
+from tests.conftest import RandomActingAlgorithm
 
 TINY_SKILLS = {
     "dataset_episodes": 12,
@@ -35,29 +34,15 @@ class SkillUserConfig(AlgorithmConfig):
 if "test_skill_user" not in ALGORITHMS:
 
     @register_algorithm("test_skill_user")
-    class SkillUser(Algorithm):
-        """Acts with decoded prior samples (checks the harness hands over a SkillModel)."""
+    class SkillUser(RandomActingAlgorithm):
+        """Acts at random once it has checked that the harness handed over a SkillModel."""
 
         config_class = SkillUserConfig
         needs_skills = True
 
         def train(self, ctx: TrainContext) -> None:
             assert isinstance(self.skills, SkillModel), "the harness must pass the skill model"
-            while not ctx.done:
-                ctx.env.reset()
-                done = False
-                while not done and not ctx.done:
-                    *_, terminated, truncated, _ = ctx.env.step(ctx.env.action_space.sample())
-                    done = terminated or truncated
-
-        def eval_policy(self) -> Policy:
-            return FunctionPolicy(lambda obs: np.zeros(self.action_space.shape, np.float32))
-
-        def state_dict(self) -> dict[str, Any]:
-            return {}
-
-        def load_state_dict(self, state: Mapping[str, Any]) -> None:
-            pass
+            super().train(ctx)
 
 
 def suite(task: str = "reskill/place_multigoal") -> dict[str, Any]:
