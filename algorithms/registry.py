@@ -32,6 +32,8 @@ class AlgorithmEntry:
     """Config values that define this entry; a suite may not override them."""
     task_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
     """Per-task config defaults (task name -> values), from the papers."""
+    summary: str | None = None
+    """One line for `benchmark list`; default: the first line of the class docstring."""
 
     @property
     def config_class(self) -> type[AlgorithmConfig]:
@@ -39,6 +41,8 @@ class AlgorithmEntry:
 
     @property
     def description(self) -> str:
+        if self.summary is not None:
+            return self.summary
         doc = self.cls.__doc__ or ""
         return doc.strip().splitlines()[0] if doc.strip() else ""
 
@@ -64,7 +68,7 @@ class AlgorithmEntry:
 ALGORITHMS: Registry[AlgorithmEntry] = Registry("algorithm", "benchmark.algorithms")
 
 # Modules that register the built-in algorithms when imported.
-_BUILTIN_MODULES = ("algorithms.sac", "algorithms.spirl")
+_BUILTIN_MODULES = ("algorithms.sac", "algorithms.spirl", "algorithms.reskill", "algorithms.dsr")
 _builtins_loaded = False
 
 
@@ -81,15 +85,17 @@ def register_algorithm(
     *,
     preset: Mapping[str, Any] | None = None,
     task_defaults: Mapping[str, Mapping[str, Any]] | None = None,
+    summary: str | None = None,
 ) -> Callable[[A], A]:
-    """Class decorator adding an algorithm to the registry under `name`."""
+    """Class decorator adding an algorithm to the registry under `name` (`summary`: its line in
+    `benchmark list`, e.g. for a preset entry; default the class docstring's first line)."""
 
     def decorate(cls: A) -> A:
         if not (isinstance(cls, type) and issubclass(cls, Algorithm)):
             raise TypeError(f"@register_algorithm({name!r}) must decorate an Algorithm subclass")
         if not hasattr(cls, "config_class"):
             raise TypeError(f"{cls.__name__} must set `config_class`")
-        entry = AlgorithmEntry(name, cls, dict(preset or {}), dict(task_defaults or {}))
+        entry = AlgorithmEntry(name, cls, dict(preset or {}), dict(task_defaults or {}), summary)
         # A preset or task default that does not validate is a bug: fail at import, not mid-suite.
         for task in [None, *entry.task_defaults]:
             entry.make_config({}, task)

@@ -184,7 +184,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
                 fields[field_name] = {
                     "type": _type_name(info.annotation),
                     "default": defaults[field_name],
-                    "doc": info.description or "",
+                    "doc": " ".join((info.description or "").split()),
                     "fixed": field_name in entry.preset,
                 }
             listing["algorithms"][name] = {

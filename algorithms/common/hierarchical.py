@@ -1,0 +1,443 @@
+"""The on-policy hierarchical core shared by ReSkill and DSR (and DSR's ablations).
+
+    high level   n ~ π^h(n | s) every H env steps, a Gaussian in the skill prior's base space;
+                 the skill is z = prior.inverse(n, s) (ReSkill's high level; DSR's as we build it)
+    low level    a_dec = decoder(s_t, z), the frozen skill;
+                 a_res ~ π^r(a_res | s_t, z, a_dec), a residual action increment;
+                 a_t = a_dec + w_t·a_res, with a refinement weight w_t in [0, 1]
+
+Acting runs the low level's networks as numpy copies (`LowLevel`, see `algorithms.common.
+numpy_mlp`): at one row per env step torch's per-op overhead would cost more than the env step.
+Data are collected on-policy for an epoch of `hl_steps_per_epoch` high-level steps, always whole
+episodes (an epoch ends at the first episode end after that many skills; ReSkill's epochs are 40
+whole episodes per worker, so it cuts none either), and then the algorithm updates both levels.
+What differs between the algorithms is the weight w_t (`residual_weight`) and the update
+(`update`); `HierarchicalPPO` holds the networks, the acting, the rollout and the state.
+
+The rollout lives in the algorithm, not in the loop: the harness checkpoints at episode starts
+(see `algorithms.base`), and the episodes collected so far in the current epoch belong to the
+state that a resumed run must continue from.
+"""
+
+from __future__ import annotations
+
+import copy
+from abc import abstractmethod
+from collections.abc import Callable, Mapping
+from typing import Annotated, Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from pydantic import Field
+from torch import nn
+
+from algorithms.base import Algorithm, AlgorithmConfig, TrainContext
+from algorithms.common.numpy_mlp import NumpyMLP
+from algorithms.common.ppo import GaussianPolicy, ValueFunction
+from algorithms.skills.config import SkillSelection
+from algorithms.skills.model import SkillModel
+from algorithms.skills.vae import ClosedLoopDecoder
+
+PositiveInt = Annotated[int, Field(gt=0)]
+PositiveFloat = Annotated[float, Field(gt=0)]
+
+# How a skill's transition ends its episode (the `end` column of the rollout).
+RUNNING, TERMINATED, TRUNCATED = 0, 1, 2
+
+
+class HierarchicalPPOConfig(AlgorithmConfig):
+    """Fields shared by the on-policy hierarchical algorithms. Defaults are ReSkill's
+    (krishanrana/reskill `configs/rl/*/config.yaml`, `rl/agents/ppo_core.py`), which DSR's paper
+    does not replace: we use them for DSR too (ours)."""
+
+    skills: SkillSelection = Field(default_factory=lambda: SkillSelection(preset="reskill"))
+    """The skill model: preset + overrides (ReSkill: its VAE and Real-NVP prior, preset reskill)."""
+    hl_steps_per_epoch: PositiveInt = 3000
+    """High-level steps collected per epoch before each update (ReSkill: 3000, summed over its 15
+    MPI workers, 200 each); the epoch runs on to its episode's end."""
+    gamma: Annotated[float, Field(gt=0, le=1)] = 0.99
+    """Discount per env step γ (ReSkill: 0.99)."""
+    lam: Annotated[float, Field(ge=0, le=1)] = 0.97
+    """GAE λ (ReSkill: 0.97)."""
+    hidden_sizes: Annotated[tuple[PositiveInt, ...], Field(min_length=1)] = (64, 64)
+    """Hidden widths of every policy and value MLP, tanh (ReSkill: hid 64, l 2)."""
+    init_log_std: float = -0.5
+    """Initial log-std of the Gaussian policies (ReSkill: −0.5)."""
+    std_bounds: tuple[PositiveFloat, PositiveFloat] = (0.2, 1.0)
+    """The policies' std is clipped to this range (ReSkill: [0.2, 1])."""
+    clip_ratio: PositiveFloat = 0.3
+    """PPO's clip ε, both levels (ReSkill: 0.3)."""
+    pi_lr: PositiveFloat = 1e-4
+    """Adam learning rate of the policies (ReSkill: 1e-4)."""
+    vf_lr: PositiveFloat = 1e-3
+    """Adam learning rate of the value functions (ReSkill: 1e-3)."""
+    train_pi_iters: PositiveInt = 180
+    """Most full-batch policy steps per epoch (ReSkill: 180)."""
+    train_v_iters: PositiveInt = 180
+    """Full-batch value steps per epoch (ReSkill: 180)."""
+    hl_target_kl: PositiveFloat = 0.3
+    """High-level PPO stops early past 1.5× this approximate KL (ReSkill: 0.3)."""
+    residual_target_kl: PositiveFloat = 0.9
+    """Residual PPO stops early past 1.5× this approximate KL (ReSkill: 0.9)."""
+    clip_actions: bool = True
+    """Clip the executed action to the action box (ours; the Fetch envs clip to it as well)."""
+
+
+class SkillRollout:
+    """One epoch's on-policy data: a row per env step and a row per high-level step (skill).
+
+    Steps: `residual_input` [s_t, z, a_dec], `residual_action`, `residual_log_prob`, `reward`,
+    `weight` (w_t). Skills: `obs` (the skill's first state), `noise` (the HL action n), `log_prob`,
+    `z`, `start` (its first step's row), `length` (env steps, H or fewer at an episode's end),
+    `end` (RUNNING / TERMINATED / TRUNCATED) and `next_obs` (the state after it)."""
+
+    STEP_FIELDS = ("residual_input", "residual_action", "residual_log_prob", "reward", "weight")
+    SKILL_FIELDS = ("obs", "noise", "log_prob", "z", "start", "length", "end", "next_obs")
+
+    def __init__(self) -> None:
+        self.clear()
+
+    def clear(self) -> None:
+        self.steps: dict[str, list[Any]] = {name: [] for name in self.STEP_FIELDS}
+        self.skills: dict[str, list[Any]] = {name: [] for name in self.SKILL_FIELDS}
+
+    @property
+    def num_skills(self) -> int:
+        return len(self.skills["obs"])
+
+    @property
+    def num_steps(self) -> int:
+        return len(self.steps["reward"])
+
+    def add_skill(self, skill: Mapping[str, Any], steps: Mapping[str, list[Any]]) -> None:
+        """Append a finished skill and its env steps."""
+        self.skills["start"].append(self.num_steps)
+        self.skills["length"].append(len(steps["reward"]))
+        for name in self.SKILL_FIELDS:
+            if name not in ("start", "length"):
+                self.skills[name].append(skill[name])
+        for name in self.STEP_FIELDS:
+            self.steps[name].extend(steps[name])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Every column stacked (float32, int64 for start/length/end)."""
+        integer = {"start", "length", "end"}
+        out: dict[str, np.ndarray] = {}
+        for name, values in (*self.steps.items(), *self.skills.items()):
+            dtype = np.int64 if name in integer else np.float32
+            out[name] = np.asarray(values, dtype=dtype)
+        return out
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "steps": {k: np.asarray(v).copy() for k, v in self.steps.items()},
+            "skills": {k: np.asarray(v).copy() for k, v in self.skills.items()},
+        }
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        self.steps = {k: list(np.asarray(v)) for k, v in state["steps"].items()}
+        self.skills = {k: list(np.asarray(v)) for k, v in state["skills"].items()}
+
+
+WeightFn = Callable[[np.ndarray, np.ndarray], float]
+"""w for a state s and skill z (1-d numpy arrays), at evaluation."""
+
+
+class LowLevel:
+    """Numpy copies (`NumpyMLP`) of the low level: the frozen decoder and the residual's mean and
+    std. Acting runs these at every env step; `HierarchicalPPO` rebuilds them after each update,
+    so an instance is a snapshot that training never changes."""
+
+    def __init__(self, skills: SkillModel, residual: GaussianPolicy | None) -> None:
+        self.obs_mean = skills.obs_mean.detach().cpu().numpy().astype(np.float32)
+        self.obs_std = skills.obs_std.detach().cpu().numpy().astype(np.float32)
+        decoder = skills.vae.decoder
+        assert isinstance(decoder, ClosedLoopDecoder)
+        self.decoder = NumpyMLP.from_torch(decoder.net)
+        self.residual_mean: NumpyMLP | None = None
+        self.residual_std = np.zeros(0, dtype=np.float32)
+        if residual is not None:
+            self.residual_mean = NumpyMLP.from_torch(residual.mean_net)
+            with torch.no_grad():
+                std = residual.log_std.exp().clamp(residual.std_min, residual.std_max)
+            self.residual_std = std.cpu().numpy().astype(np.float32)
+
+    def normalize(self, s: np.ndarray) -> np.ndarray:
+        """The observation as the skill model sees it."""
+        return (s - self.obs_mean) / self.obs_std
+
+    def decode(self, s: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """a_dec = decoder(s, z)."""
+        return self.decoder(np.concatenate([self.normalize(s), z]))
+
+
+class HierarchicalResidualPolicy:
+    """The deterministic hierarchical policy: the HL mean n at the episode start and every H
+    steps, z = prior.inverse(n, s), then a_dec + w·(residual mean) (or a_dec without a residual).
+    `reset()` drops the current skill."""
+
+    def __init__(
+        self,
+        hl_policy: GaussianPolicy,
+        skills: SkillModel,
+        low: LowLevel,
+        weight: WeightFn,
+        action_bounds: tuple[np.ndarray, np.ndarray] | None,
+        device: torch.device,
+    ) -> None:
+        self.hl_policy, self.skills, self.low = hl_policy, skills, low
+        self.weight, self.bounds, self.device = weight, action_bounds, device
+        self.horizon = skills.horizon
+        self.z: np.ndarray | None = None
+        self.t = 0
+
+    def reset(self) -> None:
+        self.z, self.t = None, 0
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        s = np.asarray(obs, dtype=np.float32)
+        if self.z is None or self.t % self.horizon == 0:
+            with torch.no_grad():
+                x = torch.as_tensor(s, device=self.device).unsqueeze(0)
+                z = self.skills.prior_inverse(self.hl_policy.deterministic(x), x)
+            self.z = z[0].cpu().numpy()
+        self.t += 1
+        action = self.low.decode(s, self.z)
+        if self.low.residual_mean is not None:
+            increment = self.low.residual_mean(np.concatenate([s, self.z, action]))
+            action = action + self.weight(s, self.z) * increment
+        return np.clip(action, *self.bounds) if self.bounds is not None else action
+
+
+class HierarchicalPPO(Algorithm):
+    """Base of ReSkill and DSR: networks, acting, the epoch loop and the state. Subclasses set
+    `config_class`, decide whether there is a residual (`has_residual`), and implement
+    `residual_weight`, `eval_weight` and `update`; they may add networks in `build_networks`
+    (called under a seeded RNG) and must then list them in `modules` and `optimizers`."""
+
+    config: HierarchicalPPOConfig
+    needs_skills = True
+
+    def __init__(
+        self,
+        config: AlgorithmConfig,
+        observation_space: gym.spaces.Box,
+        action_space: gym.spaces.Box,
+        seed: int,
+        device: torch.device,
+        skills: Any | None = None,
+    ) -> None:
+        super().__init__(config, observation_space, action_space, seed, device, skills)
+        assert isinstance(config, HierarchicalPPOConfig)
+        name = type(self).__name__
+        if not isinstance(skills, SkillModel):
+            raise TypeError(f"{name} needs `skills=` a trained SkillModel (the harness passes it)")
+        if not skills.closed_loop:
+            raise ValueError(f"{name} needs a closed-loop skill decoder (e.g. preset 'reskill')")
+        self.skill_model: SkillModel = skills.to(device).eval().requires_grad_(False)
+        self.obs_dim = int(np.prod(observation_space.shape))
+        self.act_dim = int(np.prod(action_space.shape))
+        self.n_z = self.skill_model.latent_dim
+        self.horizon = self.skill_model.horizon
+        self.bounds = (
+            np.asarray(action_space.low, dtype=np.float32),
+            np.asarray(action_space.high, dtype=np.float32),
+        )
+
+        # Independent streams from the seed: initial weights, torch noise (policy samples),
+        # numpy (minibatch order). As in `algorithms.sac`.
+        init_seq, noise_seq, numpy_seq = np.random.SeedSequence(seed).spawn(3)
+        self.modules: dict[str, nn.Module] = {}
+        self.optimizers: dict[str, torch.optim.Optimizer] = {}
+        with torch.random.fork_rng(devices=[]):
+            torch.default_generator.manual_seed(int(init_seq.generate_state(1)[0]))
+            self.build_networks()
+        for module in self.modules.values():
+            module.to(device)
+        self.make_optimizers()
+        self.generator = torch.Generator(device=device)
+        self.generator.manual_seed(int(noise_seq.generate_state(1)[0]))
+        self.rng = np.random.default_rng(numpy_seq)
+        self.rollout = SkillRollout()
+        self.epochs_done = 0
+        self.refresh_low_level()
+
+    # -- structure (subclasses extend) --------------------------------------------------------
+
+    @property
+    def has_residual(self) -> bool:
+        """Whether a residual policy refines the decoded actions."""
+        return True
+
+    @property
+    def residual_in_dim(self) -> int:
+        return self.obs_dim + self.n_z + self.act_dim
+
+    def build_networks(self) -> None:
+        """Create the networks (torch's global RNG is seeded here) into `self.modules`."""
+        cfg = self.config
+        policy_args = (cfg.hidden_sizes, cfg.init_log_std, cfg.std_bounds)
+        self.modules["hl_policy"] = GaussianPolicy(self.obs_dim, self.n_z, *policy_args)
+        self.modules["hl_value"] = ValueFunction(self.obs_dim, cfg.hidden_sizes)
+        if self.has_residual:
+            self.modules["residual"] = GaussianPolicy(
+                self.residual_in_dim, self.act_dim, *policy_args
+            )
+
+    def make_optimizers(self) -> None:
+        """Adam for each network: `pi_lr` for policies, `vf_lr` for value functions."""
+        cfg = self.config
+        for name, module in self.modules.items():
+            trainable = [p for p in module.parameters() if p.requires_grad]
+            if trainable:
+                lr = cfg.pi_lr if isinstance(module, GaussianPolicy) else cfg.vf_lr
+                self.optimizers[name] = torch.optim.Adam(trainable, lr=lr)
+
+    @property
+    def hl_policy(self) -> GaussianPolicy:
+        module = self.modules["hl_policy"]
+        assert isinstance(module, GaussianPolicy)
+        return module
+
+    @property
+    def hl_value(self) -> ValueFunction:
+        module = self.modules["hl_value"]
+        assert isinstance(module, ValueFunction)
+        return module
+
+    @property
+    def residual(self) -> GaussianPolicy | None:
+        module = self.modules.get("residual")
+        assert module is None or isinstance(module, GaussianPolicy)
+        return module
+
+    # -- the algorithm-specific parts ----------------------------------------------------------
+
+    @abstractmethod
+    def residual_weight(self, s: np.ndarray, z: np.ndarray, skill_start: int) -> float:
+        """w_t in [0, 1] for the step at state s of the skill z that started at env step
+        `skill_start` (during training)."""
+
+    @abstractmethod
+    def eval_weight(self) -> WeightFn:
+        """w for the evaluation policy (a snapshot: later training must not change it)."""
+
+    @abstractmethod
+    def update(self, ctx: TrainContext) -> None:
+        """Update from `self.rollout` (whole episodes) at the epoch's end."""
+
+    # -- acting --------------------------------------------------------------------------------
+
+    @torch.no_grad()
+    def choose_skill(self, obs: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+        """(n, log π^h(n|s), z) for the state `obs`: n ~ π^h(·|s), z = prior.inverse(n, s)."""
+        s = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
+        n, log_prob = self.hl_policy.sample(s, self.generator)
+        z = self.skill_model.prior_inverse(n, s)
+        return n[0].cpu().numpy(), float(log_prob[0]), z[0].cpu().numpy()
+
+    def refresh_low_level(self) -> None:
+        """Rebuild the numpy copies the low level acts with (after any weight change)."""
+        self.low = LowLevel(self.skill_model, self.residual)
+
+    # -- training ------------------------------------------------------------------------------
+
+    def train(self, ctx: TrainContext) -> None:
+        cfg = self.config
+        half_log_2pi = 0.5 * np.log(2.0 * np.pi)
+        while not ctx.done:
+            # Checkpoints happen here; every loop local below starts afresh at reset.
+            obs, _ = ctx.env.reset()
+            end = RUNNING
+            while end == RUNNING and not ctx.done:
+                n, log_prob, z = self.choose_skill(obs)
+                skill_obs, skill_start = obs, ctx.steps
+                steps: dict[str, list[Any]] = {name: [] for name in SkillRollout.STEP_FIELDS}
+                low = self.low
+                while len(steps["reward"]) < self.horizon and end == RUNNING and not ctx.done:
+                    s = np.asarray(obs, dtype=np.float32)
+                    a_dec = low.decode(s, z)
+                    x = np.concatenate([s, z, a_dec])
+                    if low.residual_mean is not None:
+                        noise = self.rng.standard_normal(self.act_dim).astype(np.float32)
+                        a_res = low.residual_mean(x) + low.residual_std * noise
+                        res_log_prob = float(
+                            np.sum(-0.5 * noise**2 - np.log(low.residual_std) - half_log_2pi)
+                        )
+                        weight = self.residual_weight(s, z, skill_start)
+                        action = a_dec + weight * a_res
+                    else:
+                        a_res, res_log_prob = np.zeros_like(a_dec), 0.0
+                        weight, action = 0.0, a_dec
+                    if cfg.clip_actions:
+                        action = np.clip(action, *self.bounds)
+                    obs, reward, terminated, truncated, _ = ctx.env.step(action)
+                    end = TERMINATED if terminated else TRUNCATED if truncated else RUNNING
+                    steps["residual_input"].append(x)
+                    steps["residual_action"].append(a_res)
+                    steps["residual_log_prob"].append(res_log_prob)
+                    steps["reward"].append(float(reward))
+                    steps["weight"].append(float(weight))
+                if len(steps["reward"]) < self.horizon and end == RUNNING:
+                    break  # the budget ended mid-skill: the run is over
+                skill = {
+                    "obs": skill_obs,
+                    "noise": n,
+                    "log_prob": log_prob,
+                    "z": z,
+                    "end": end,
+                    "next_obs": obs,
+                }
+                self.rollout.add_skill(skill, steps)
+            if end != RUNNING and self.rollout.num_skills >= cfg.hl_steps_per_epoch:
+                self.update(ctx)
+                self.refresh_low_level()
+                self.rollout.clear()
+                self.epochs_done += 1
+
+    # -- update helpers ------------------------------------------------------------------------
+
+    def tensor(self, array: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(array, dtype=torch.float32, device=self.device)
+
+    @torch.no_grad()
+    def values(self, value_fn: nn.Module, x: np.ndarray) -> np.ndarray:
+        return value_fn(self.tensor(x)).double().cpu().numpy()
+
+    # -- evaluation ----------------------------------------------------------------------------
+
+    def eval_policy(self) -> HierarchicalResidualPolicy:
+        return HierarchicalResidualPolicy(
+            copy.deepcopy(self.hl_policy).eval(),
+            self.skill_model,
+            self.low,  # a snapshot: updates build a new one
+            self.eval_weight(),
+            self.bounds if self.config.clip_actions else None,
+            self.device,
+        )
+
+    # -- state ---------------------------------------------------------------------------------
+
+    def state_dict(self) -> dict[str, Any]:
+        """Networks, optimisers, the epoch's rollout so far, RNG states, the epoch count (the
+        frozen skill model is an artifact, rebuilt from the config)."""
+        return {
+            "modules": {name: m.state_dict() for name, m in self.modules.items()},
+            "optimizers": {name: o.state_dict() for name, o in self.optimizers.items()},
+            "rollout": self.rollout.state_dict(),
+            "torch_generator": self.generator.get_state(),
+            "numpy_rng": copy.deepcopy(self.rng.bit_generator.state),
+            "epochs_done": self.epochs_done,
+        }
+
+    def load_state_dict(self, state: Mapping[str, Any]) -> None:
+        for name, module in self.modules.items():
+            module.load_state_dict(state["modules"][name])
+        for name, optimizer in self.optimizers.items():
+            optimizer.load_state_dict(state["optimizers"][name])
+        self.rollout.load_state_dict(state["rollout"])
+        self.generator.set_state(state["torch_generator"])
+        self.rng.bit_generator.state = copy.deepcopy(dict(state["numpy_rng"]))
+        self.epochs_done = int(state["epochs_done"])
+        self.refresh_low_level()

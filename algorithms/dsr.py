@@ -1,0 +1,216 @@
+"""DSR: dynamical skill refinement with a unified objective (the paper in `shared/seeds/`).
+
+No public code exists. What the paper states (see `shared/reference/algorithms.md`, "DSR"): a
+high-level policy picks a skill every H steps; the low level is the decoder plus a residual
+action increment; both levels are optimised on policy for the same TA-MDP return, updated together
+at each epoch's end, with the TA-MDP discount γ̃ = γ^H; random network distillation (RND) over
+(state, skill) pairs weights the increment: the smaller the prediction error, the larger the
+weight, through a mapping with two parameters (c, k) that the paper sweeps over k ∈ [−400, −200],
+c ∈ [0.2, 0.6].
+
+**Our reconstruction** (each point is a choice the paper leaves open):
+1. The shared core of ReSkill (`algorithms.common.hierarchical`): the high level acts in the
+   flow prior's base space, z = prior.inverse(n, s); residual input (s, z, a_dec); the same
+   networks, PPO settings and epoch size as ReSkill (the paper gives none of its own).
+2. TA-MDP transitions (s_t, z_t, R_t = Σ_{j<h} γ^j r_{t+j}, s_{t+h}) with h = H, or fewer for a
+   skill cut by the episode's end; GAE(λ) over them with the discount γ^h (γ̃ = γ^H for a whole
+   skill). `ta_discount: gamma` is the ablation with γ̃ = γ per skill step; R stays discounted.
+3. One value function V^h(s) on the TA-MDP returns; PPO-clip for π^h with its advantage A^h, and
+   PPO-clip for the residual with the same A^h (normalised over the epoch's skills) credited to
+   every low-level step of the skill, per-step probability ratios. The high level is updated
+   first, then the residual, from the same rollout (their parameters are disjoint).
+4. RND input [normalised s_t, z] at every low-level step (the skill model's observation
+   statistics); error e = mean squared difference of the 16 outputs; the predictor is trained at
+   each epoch's end on that epoch's pairs (`rnd_epochs` shuffled passes of minibatches). The
+   target's outputs are scaled by `rnd_target_scale` (10) so that an untrained predictor's error
+   on a new input is about 1 (measured: see the field), which puts the paper's range of c between
+   new and familiar inputs (with torch's default initialisation alone every error is about 0.02,
+   far below c, and w would be 1 everywhere from the start).
+5. w = 1 / (1 + exp(−k·(e − c))), k < 0 (falls from 1 to 0 as e grows), computed per step with
+   the predictor of the moment, during training and at evaluation alike.
+
+The ablations are configurations of this class, registered by preset (not copies):
+`direct_refinement` (refinement "direct": w ≡ 1, no RND) and `no_refinement` (refinement "none":
+the frozen skills alone, no residual).
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import numpy as np
+import torch
+from pydantic import Field
+
+from algorithms.base import TrainContext
+from algorithms.common.hierarchical import HierarchicalPPO, HierarchicalPPOConfig, WeightFn
+from algorithms.common.ppo import gae_over_episodes, normalize, ppo_policy_update, value_update
+from algorithms.common.rnd import RND, NumpyRND, refinement_weight
+from algorithms.registry import register_algorithm
+
+PositiveInt = Annotated[int, Field(gt=0)]
+PositiveFloat = Annotated[float, Field(gt=0)]
+
+
+class DSRConfig(HierarchicalPPOConfig):
+    """Hyper-parameters of DSR (the on-policy core's defaults are ReSkill's; see the docstring)."""
+
+    refinement: Literal["rnd", "direct", "none"] = "rnd"
+    """rnd: w from the RND error (DSR); direct: w ≡ 1 (DirectRefinement); none: no residual
+    (NoRefinement, the frozen skills)."""
+    ta_discount: Literal["gamma_h", "gamma"] = "gamma_h"
+    """The TA-MDP discount per skill: γ^h for a skill of h steps (DSR: γ̃ = γ^H), or γ (ablation)."""
+    rnd_c: float = 0.4
+    """c, the RND error at which w = ½ (DSR sweeps 0.2 to 0.6; ours: the middle)."""
+    rnd_k: Annotated[float, Field(lt=0)] = -300.0
+    """k < 0, the mapping's steepness (DSR sweeps −400 to −200; ours: the middle)."""
+    rnd_hidden_sizes: Annotated[tuple[PositiveInt, ...], Field(min_length=1)] = (64, 64)
+    """Hidden widths of the RND target and predictor, ReLU (ours)."""
+    rnd_out_dim: PositiveInt = 16
+    """Output size of the RND networks (ours)."""
+    rnd_target_scale: PositiveFloat = 10.0
+    """Multiplier of the target's outputs (ours): an untrained predictor's error on standard-normal
+    inputs is then 0.9 to 1.7 (seeds 0-4), above c, so new pairs start unrefined (with 1: 0.02)."""
+    rnd_lr: PositiveFloat = 1e-3
+    """Adam learning rate of the RND predictor (ours)."""
+    rnd_epochs: PositiveInt = 1
+    """Shuffled passes over each epoch's (s, z) pairs to train the predictor (ours)."""
+    rnd_batch_size: PositiveInt = 256
+    """Minibatch size of the predictor's training (ours)."""
+
+
+class DSR(HierarchicalPPO):
+    """DSR: one TA-MDP objective (γ̃ = γ^H) for both levels; RND-weighted residual refinement."""
+
+    config_class = DSRConfig
+    config: DSRConfig
+
+    @property
+    def has_residual(self) -> bool:
+        return self.config.refinement != "none"
+
+    def build_networks(self) -> None:
+        super().build_networks()
+        cfg = self.config
+        if cfg.refinement == "rnd":
+            self.modules["rnd"] = RND(
+                self.obs_dim + self.n_z,
+                cfg.rnd_hidden_sizes,
+                cfg.rnd_out_dim,
+                cfg.rnd_target_scale,
+            )
+
+    def make_optimizers(self) -> None:
+        super().make_optimizers()
+        if "rnd" in self.optimizers:  # the predictor learns at its own rate
+            rnd = self.modules["rnd"]
+            assert isinstance(rnd, RND)
+            self.optimizers["rnd"] = torch.optim.Adam(
+                rnd.predictor.parameters(), lr=self.config.rnd_lr
+            )
+
+    def refresh_low_level(self) -> None:
+        super().refresh_low_level()
+        rnd = self.modules.get("rnd")
+        self.rnd_copy = NumpyRND(rnd) if isinstance(rnd, RND) else None
+
+    def residual_weight(self, s: np.ndarray, z: np.ndarray, skill_start: int) -> float:
+        return self._weight(self.rnd_copy, s, z)
+
+    def eval_weight(self) -> WeightFn:
+        rnd_copy = self.rnd_copy  # a snapshot: updates build a new one
+        return lambda s, z: self._weight(rnd_copy, s, z)
+
+    def _weight(self, rnd: NumpyRND | None, s: np.ndarray, z: np.ndarray) -> float:
+        """w for (s, z): 1 without RND (direct refinement), else the mapped RND error."""
+        if rnd is None:
+            return 1.0
+        error = rnd.error(np.concatenate([self.low.normalize(s), z]))
+        return float(refinement_weight(error, self.config.rnd_c, self.config.rnd_k))
+
+    def ta_transitions(self, data: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """(R, discount) per skill: R = Σ_{j<h} γ^j r_{t+j} and γ^h (or γ, the ablation)."""
+        gamma = self.config.gamma
+        offsets = np.arange(len(data["reward"])) - np.repeat(data["start"], data["length"])
+        discounted = data["reward"].astype(np.float64) * gamma**offsets
+        returns = np.add.reduceat(discounted, data["start"])
+        if self.config.ta_discount == "gamma_h":
+            discounts = gamma ** data["length"].astype(np.float64)
+        else:
+            discounts = np.full(len(returns), gamma)
+        return returns, discounts
+
+    def update(self, ctx: TrainContext) -> None:
+        cfg, data = self.config, self.rollout.arrays()
+        returns, discounts = self.ta_transitions(data)
+        adv, ret = gae_over_episodes(
+            returns,
+            self.values(self.hl_value, data["obs"]),
+            discounts,
+            data["end"],
+            self.values(self.hl_value, data["next_obs"]),
+            cfg.lam,
+        )
+        advantage = normalize(self.tensor(adv))
+        obs = self.tensor(data["obs"])
+        info: dict[str, float] = {"epoch": self.epochs_done + 1}
+        hl = ppo_policy_update(
+            self.hl_policy,
+            self.optimizers["hl_policy"],
+            obs,
+            self.tensor(data["noise"]),
+            advantage,
+            self.tensor(data["log_prob"]),
+            cfg.clip_ratio,
+            cfg.train_pi_iters,
+            cfg.hl_target_kl,
+        )
+        info.update({f"hl_{k}": v for k, v in hl.items()})
+        info["hl_value_loss"] = value_update(
+            self.hl_value, self.optimizers["hl_value"], obs, self.tensor(ret), cfg.train_v_iters
+        )["loss"]
+        residual = self.residual
+        if residual is not None:
+            # The same skill-level advantage for every low-level step of the skill.
+            step_advantage = torch.repeat_interleave(
+                advantage, torch.as_tensor(data["length"], device=self.device)
+            )
+            x = self.tensor(data["residual_input"])
+            res = ppo_policy_update(
+                residual,
+                self.optimizers["residual"],
+                x,
+                self.tensor(data["residual_action"]),
+                step_advantage,
+                self.tensor(data["residual_log_prob"]),
+                cfg.clip_ratio,
+                cfg.train_pi_iters,
+                cfg.residual_target_kl,
+            )
+            info.update({f"residual_{k}": v for k, v in res.items()})
+            info["residual_weight"] = float(data["weight"].mean())
+        if cfg.refinement == "rnd":
+            rnd = self.modules["rnd"]
+            assert isinstance(rnd, RND)
+            pairs = self.tensor(data["residual_input"][:, : self.obs_dim + self.n_z])
+            pairs = torch.cat(
+                [self.skill_model.normalize(pairs[:, : self.obs_dim]), pairs[:, self.obs_dim :]], -1
+            )
+            info["rnd_error"] = rnd.fit(
+                pairs, self.optimizers["rnd"], cfg.rnd_epochs, cfg.rnd_batch_size, self.rng
+            )
+        info["ta_return_mean"] = float(returns.mean())
+        ctx.log(info)
+
+
+register_algorithm("dsr")(DSR)
+register_algorithm(
+    "direct_refinement",
+    preset={"refinement": "direct"},
+    summary="DirectRefinement: DSR with the refinement weight fixed at 1 (no RND).",
+)(DSR)
+register_algorithm(
+    "no_refinement",
+    preset={"refinement": "none"},
+    summary="NoRefinement: DSR with the frozen skills alone (no residual).",
+)(DSR)

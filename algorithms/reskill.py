@@ -1,0 +1,167 @@
+"""ReSkill: residual skill refinement (Rana et al., CoRL 2022), on the shared on-policy core.
+
+Facts from `shared/reference/algorithms.md`, "ReSkill" (krishanrana/reskill
+`reskill/train_reskill_agent.py`, `rl/agents/ppo*.py`, `configs/rl/*`); no code is taken from it.
+
+- High level: PPO whose Gaussian action n lives in the flow prior's base space, z =
+  prior.inverse(n, s), acting every H env steps. Its reward is the undiscounted sum of the H env
+  rewards, discounted by γ per skill step (not γ^H), with its own value function V^h(s).
+- Residual: a second PPO on x = (s, z, a_dec) with its own value function V^r(x) and the per-step
+  env rewards (γ per env step), so the two levels optimise different returns.
+- The executed action is a_dec + w·a_res with the gate w = 1 / (1 + exp(−k·(step − C))) on the
+  env-step count, held for a skill (ReSkill recomputes it after each skill for the next one,
+  starting at 0; we take the count at the skill's start, which is the same value except for the
+  run's first skill: σ(−kC) ≈ 1.5e-8 rather than 0). At test time the weight is 1.
+- Both levels are updated at each epoch's end, the high level first, from the same rollout.
+- C and k are per task; ReSkill's 15 workers each count their own env steps, our single
+  process counts the run's.
+
+The core (`algorithms.common.hierarchical`) does the acting and the rollout; GAE and the PPO
+updates are `algorithms.common.ppo`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated
+
+import numpy as np
+import torch
+from pydantic import Field
+
+from algorithms.base import TrainContext
+from algorithms.common.hierarchical import HierarchicalPPO, HierarchicalPPOConfig, WeightFn
+from algorithms.common.ppo import (
+    ValueFunction,
+    gae_over_episodes,
+    normalize,
+    ppo_policy_update,
+    value_update,
+)
+from algorithms.registry import register_algorithm
+
+
+class ReSkillConfig(HierarchicalPPOConfig):
+    """Hyper-parameters of ReSkill (defaults: its TableCleanup / SlippeyPush / Hook configs)."""
+
+    gate_c: Annotated[float, Field(ge=0)] = 18_000
+    """C, the env step at which the residual gate is ½ (ReSkill: 18000; PyramidStack 45000)."""
+    gate_k: Annotated[float, Field(gt=0)] = 1e-3
+    """k, the gate's steepness per env step (ReSkill: 1e-3; PyramidStack 1.25e-4)."""
+    test_weight: Annotated[float, Field(ge=0, le=1)] = 1.0
+    """The residual weight of the evaluation policy (ReSkill: 1)."""
+
+
+def residual_gate(step: int, c: float, k: float) -> float:
+    """ReSkill's logistic gate 1 / (1 + exp(−k·(step − C))), computed without overflow."""
+    x = -k * (step - c)
+    if x >= 0:
+        return math.exp(-x) / (1.0 + math.exp(-x))
+    return 1.0 / (1.0 + math.exp(x))
+
+
+_PYRAMID = {"gate_c": 45_000.0, "gate_k": 1.25e-4, "hl_steps_per_epoch": 2000}
+
+
+@register_algorithm(
+    "reskill",
+    # ReSkill's per-task configs: PyramidStack's C, k and HL steps per epoch differ; TableCleanup,
+    # SlipperyPush and ComplexHook use the class defaults (C 18000, k 1e-3, 3000 HL steps).
+    task_defaults={"reskill/pyramid_stack": _PYRAMID},
+)
+class ReSkill(HierarchicalPPO):
+    """ReSkill: PPO over a flow prior's base space + a gated residual PPO on the decoded actions."""
+
+    config_class = ReSkillConfig
+    config: ReSkillConfig
+
+    def build_networks(self) -> None:
+        super().build_networks()
+        self.modules["residual_value"] = ValueFunction(
+            self.residual_in_dim, self.config.hidden_sizes
+        )
+
+    def residual_weight(self, s: np.ndarray, z: np.ndarray, skill_start: int) -> float:
+        return residual_gate(skill_start, self.config.gate_c, self.config.gate_k)
+
+    def eval_weight(self) -> WeightFn:
+        weight = self.config.test_weight
+        return lambda s, z: weight
+
+    def update(self, ctx: TrainContext) -> None:
+        cfg, data = self.config, self.rollout.arrays()
+        residual = self.residual
+        assert residual is not None
+        # High level: the undiscounted H-step reward sum, γ per skill step.
+        skill_rewards = np.add.reduceat(data["reward"].astype(np.float64), data["start"])
+        hl_adv, hl_ret = gae_over_episodes(
+            skill_rewards,
+            self.values(self.hl_value, data["obs"]),
+            np.full(len(skill_rewards), cfg.gamma),
+            data["end"],
+            self.values(self.hl_value, data["next_obs"]),
+            cfg.lam,
+        )
+        obs = self.tensor(data["obs"])
+        hl = ppo_policy_update(
+            self.hl_policy,
+            self.optimizers["hl_policy"],
+            obs,
+            self.tensor(data["noise"]),
+            normalize(self.tensor(hl_adv)),
+            self.tensor(data["log_prob"]),
+            cfg.clip_ratio,
+            cfg.train_pi_iters,
+            cfg.hl_target_kl,
+        )
+        hl_v = value_update(
+            self.hl_value, self.optimizers["hl_value"], obs, self.tensor(hl_ret), cfg.train_v_iters
+        )
+
+        # Residual: per-step rewards, γ per env step, its own value function. A step ends the
+        # episode where its skill did and is the skill's last step; a truncated episode
+        # bootstraps from V^r(s_T, z, decoder(s_T, z)) with the last skill's z.
+        value_fn = self.modules["residual_value"]
+        assert isinstance(value_fn, ValueFunction)
+        step_ends = np.zeros(len(data["reward"]), dtype=np.int64)
+        last_steps = data["start"] + data["length"] - 1
+        step_ends[last_steps] = data["end"]
+        with torch.no_grad():
+            s_last, z_last = self.tensor(data["next_obs"]), self.tensor(data["z"])
+            x_last = torch.cat([s_last, z_last, self.skill_model.decode(s_last, z_last)], -1)
+            bootstrap = np.zeros(len(step_ends))
+            bootstrap[last_steps] = value_fn(x_last).double().cpu().numpy()
+        res_adv, res_ret = gae_over_episodes(
+            data["reward"].astype(np.float64),
+            self.values(value_fn, data["residual_input"]),
+            np.full(len(step_ends), cfg.gamma),
+            step_ends,
+            bootstrap,
+            cfg.lam,
+        )
+        x = self.tensor(data["residual_input"])
+        res = ppo_policy_update(
+            residual,
+            self.optimizers["residual"],
+            x,
+            self.tensor(data["residual_action"]),
+            normalize(self.tensor(res_adv)),
+            self.tensor(data["residual_log_prob"]),
+            cfg.clip_ratio,
+            cfg.train_pi_iters,
+            cfg.residual_target_kl,
+        )
+        res_v = value_update(
+            value_fn, self.optimizers["residual_value"], x, self.tensor(res_ret), cfg.train_v_iters
+        )
+        ctx.log(
+            {
+                "epoch": self.epochs_done + 1,
+                **{f"hl_{k}": v for k, v in hl.items()},
+                "hl_value_loss": hl_v["loss"],
+                **{f"residual_{k}": v for k, v in res.items()},
+                "residual_value_loss": res_v["loss"],
+                "residual_weight": float(data["weight"].mean()),
+                "skill_return_mean": float(skill_rewards.mean()),
+            }
+        )

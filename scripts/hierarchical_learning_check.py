@@ -1,0 +1,103 @@
+"""Learning check of the on-policy hierarchical family: do DSR's and ReSkill's evaluation returns
+rise above their first evaluation on reskill/slippery_push and reskill/table_cleanup?
+
+Runs the (algorithm × task) cells through the normal harness (`python -m benchmark run`) with a
+reduced skill stage (ReSkill's skill model on 4,000 demonstration episodes, 20 epochs, lr 1e-3
+instead of 40,000 / 200 / 1e-4) and a budget sized for under 30 minutes per run on one of two
+cores, then prints each run's evaluation curve and passes a run if the mean return of its last
+three evaluations beats its step-0 return by `--margin`.
+
+    python scripts/hierarchical_learning_check.py                 # the check (~1 h on 2 cores)
+    python scripts/hierarchical_learning_check.py --budget 2000 --episodes 12 --epochs 1 \\
+        --hl-steps 20 --eval-interval 1000 --margin -1            # a smoke test of the script
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import sys
+import tempfile
+from pathlib import Path
+
+import yaml
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from benchmark.__main__ import main as benchmark_main  # noqa: E402
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--algorithms", nargs="+", default=["dsr", "reskill"])
+    parser.add_argument(
+        "--tasks", nargs="+", default=["reskill/slippery_push", "reskill/table_cleanup"]
+    )
+    parser.add_argument("--episodes", type=int, default=4000, help="demonstration episodes")
+    parser.add_argument("--epochs", type=int, default=20, help="skill-model epochs")
+    parser.add_argument("--skill-lr", type=float, default=1e-3, help="skill VAE learning rate")
+    parser.add_argument("--budget", type=int, default=400_000, help="env steps per run")
+    parser.add_argument(
+        "--hl-steps", type=int, default=500, help="high-level steps per PPO epoch (ReSkill: 3000)"
+    )
+    parser.add_argument("--eval-interval", type=int, default=20_000)
+    parser.add_argument("--eval-episodes", type=int, default=10)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--margin", type=float, default=1.0, help="required return gain")
+    parser.add_argument("--workdir", type=Path, default=None, help="default: a temp folder")
+    parser.add_argument("--artifacts", type=Path, default=None, help="default: <workdir>/artifacts")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    workdir = args.workdir or Path(tempfile.mkdtemp(prefix="hierarchical_check_"))
+    workdir.mkdir(parents=True, exist_ok=True)
+    artifacts = args.artifacts or workdir / "artifacts"
+    skills = {
+        "preset": "reskill",
+        "overrides": {
+            "dataset_episodes": args.episodes,
+            "epochs": args.epochs,
+            "lr": args.skill_lr,
+        },
+    }
+    settings = {"skills": skills, "hl_steps_per_epoch": args.hl_steps}
+    suite = {
+        "name": "hierarchical-learning-check",
+        "tasks": args.tasks,
+        "algorithms": {name: settings for name in args.algorithms},
+        "seeds": [args.seed],
+        "budget": args.budget,
+        "eval": {"interval": args.eval_interval, "episodes": args.eval_episodes},
+    }
+    suite_path = workdir / "suite.yaml"
+    suite_path.write_text(yaml.safe_dump(suite, sort_keys=False))
+    results = workdir / "results"
+    command = ["run", str(suite_path), "--results", str(results), "--artifacts", str(artifacts)]
+    code = benchmark_main([*command, "--workers", str(args.workers)])
+    if code != 0:
+        print(f"a run failed (exit {code}); see {results}", file=sys.stderr)
+        return code
+    failures = 0
+    for folder in sorted(p for p in results.iterdir() if p.is_dir()):
+        with (folder / "evals.csv").open() as handle:
+            rows = list(csv.DictReader(handle))
+        print(f"\n{folder.name}")
+        for row in rows:
+            print(
+                f"  step {int(row['step']):>8}  return {float(row['return']):7.2f}"
+                f"  success {float(row['success']):.2f}  wall {float(row['wall_time']):7.0f} s"
+            )
+        start = float(rows[0]["return"])
+        end = sum(float(row["return"]) for row in rows[-3:]) / len(rows[-3:])
+        passed = end - start > args.margin
+        failures += not passed
+        print(f"  step-0 return {start:.2f}, last-3 mean {end:.2f}: {'PASS' if passed else 'FAIL'}")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
