@@ -71,3 +71,12 @@ def test_external_algorithm_from_entry_point_runs_from_a_suite(tmp_path):
     assert folder.name.startswith("hillclimb-gym_Pendulum-v1-s0-")
     assert (folder / "done.json").exists()
     assert len((folder / "evals.csv").read_text().splitlines()) == 1 + 3  # steps 0, 1000, 2000
+
+
+def test_every_shipped_suite_validates_and_lists_its_cells(capsys):
+    """Each suite under suites/ expands with --dry-run (nothing runs, nothing is written)."""
+    suites = sorted(Path("suites").glob("*.yaml"))
+    assert {p.stem for p in suites} >= {"smoke", "manipulation", "ablation_dsr"}
+    for path in suites:
+        assert main(["run", str(path), "--dry-run"]) == 0, path
+        assert "cells; results would go to" in capsys.readouterr().out

@@ -437,7 +437,7 @@ def test_checkpoint_resume_gives_the_same_evaluation_rows(name, write_suite, tmp
     second = run_cell(cell.resolved, folder, options=options)
     assert second.status == "done", second.reason
     assert eval_table(folder) == eval_table(full.folder)
-    assert len(eval_table(folder)) == 1 + 4
+    assert len(eval_table(folder)) == 1 + 5  # header, steps 0, 100, ..., 400
     diagnostics = RunFolder(folder).diagnostics.read_text()
     assert diagnostics == RunFolder(full.folder).diagnostics.read_text()
     assert max(json.loads(line)["step"] for line in diagnostics.splitlines()) > 250
@@ -452,4 +452,21 @@ def test_end_to_end_each_algorithm_on_each_reskill_task(write_suite, tmp_path, a
     assert len(folders) == len(FAMILY) * len(RESKILL_TASKS)
     for folder in folders:
         assert RunFolder(folder).is_done(), folder.name
-        assert len(eval_table(folder)) == 1 + 1  # steps 0 and 120
+        assert len(eval_table(folder)) == 1 + 2  # header, steps 0 and 120
+
+
+def test_gaussian_policy_density_matches_torch_distributions():
+    from algorithms.common.ppo import GaussianPolicy
+
+    torch.manual_seed(0)
+    policy = GaussianPolicy(5, 3, (8,), init_log_std=-0.5, std_bounds=(0.2, 1.0))
+    x, actions = torch.randn(10, 5), torch.randn(10, 3)
+    mean, std = policy.distribution(x)
+    normal = torch.distributions.Normal(mean, std)
+    assert torch.allclose(policy.log_prob(x, actions), normal.log_prob(actions).sum(-1), atol=1e-5)
+    sampled, log_prob = policy.sample(x, torch.Generator().manual_seed(0))
+    assert torch.allclose(log_prob, normal.log_prob(sampled).sum(-1), atol=1e-5)
+    # The std is clipped: a log-std far outside the bounds gives the bound.
+    with torch.no_grad():
+        policy.log_std.fill_(-5.0)
+    assert torch.allclose(policy.distribution(x)[1], torch.full((3,), 0.2))

@@ -15,6 +15,7 @@ of h env steps (DSR).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -22,6 +23,8 @@ import torch
 from torch import nn
 
 from algorithms.common.networks import mlp
+
+_HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
 class GaussianPolicy(nn.Module):
@@ -51,7 +54,12 @@ class GaussianPolicy(nn.Module):
     def log_prob(self, x: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """log π(action | x) per row."""
         mean, std = self.distribution(x)
-        return torch.distributions.Normal(mean, std).log_prob(action).sum(-1)
+        # The Gaussian density written out: torch.distributions adds checks and several ops per
+        # call, which matters over 180 full-batch iterations.
+        log_std = std.log()
+        return (-0.5 * ((action - mean) / std).square() - log_std).sum(-1) - (
+            _HALF_LOG_2PI * action.shape[-1]
+        )
 
     def entropy(self) -> torch.Tensor:
         """The entropy (state-independent: σ does not depend on x)."""
@@ -66,7 +74,7 @@ class GaussianPolicy(nn.Module):
         mean, std = self.distribution(x)
         noise = torch.randn(mean.shape, generator=generator, dtype=mean.dtype, device=mean.device)
         action = mean + std * noise
-        log_prob = torch.distributions.Normal(mean, std).log_prob(action).sum(-1)
+        log_prob = (-0.5 * noise.square() - std.log()).sum(-1) - _HALF_LOG_2PI * mean.shape[-1]
         return action, log_prob
 
     @torch.no_grad()
