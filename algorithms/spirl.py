@@ -45,7 +45,7 @@ from algorithms.common.replay import Batch, ReplayBuffer
 from algorithms.common.sac_core import SACCore, _adam
 from algorithms.registry import register_algorithm
 from algorithms.skills.config import SkillSelection
-from algorithms.skills.model import SkillModel
+from algorithms.skills.model import SkillModel, frozen_closed_loop_model
 from algorithms.skills.priors import GaussianMLPPrior
 
 PositiveInt = Annotated[int, Field(gt=0)]
@@ -332,11 +332,7 @@ class SPiRL(Algorithm):
     ) -> None:
         super().__init__(config, observation_space, action_space, seed, device, skills)
         assert isinstance(config, SPiRLConfig)
-        if not isinstance(skills, SkillModel):
-            raise TypeError("SPiRL needs `skills=` a trained SkillModel (the harness passes it)")
-        if not skills.closed_loop:
-            raise ValueError("SPiRL here needs a closed-loop skill decoder (preset 'spirl')")
-        self.skill_model: SkillModel = skills.to(device).eval().requires_grad_(False)
+        self.skill_model = frozen_closed_loop_model(skills, "SPiRL", "spirl", device)
         obs_dim = int(np.prod(observation_space.shape))
         self.horizon = self.skill_model.horizon
         self.action_low = np.asarray(action_space.low, dtype=np.float32)

@@ -36,7 +36,7 @@ from algorithms.base import Algorithm, AlgorithmConfig, TrainContext
 from algorithms.common.numpy_mlp import NumpyMLP
 from algorithms.common.ppo import GaussianPolicy, ValueFunction
 from algorithms.skills.config import SkillSelection
-from algorithms.skills.model import SkillModel
+from algorithms.skills.model import SkillModel, frozen_closed_loop_model
 from algorithms.skills.vae import ClosedLoopDecoder
 
 PositiveInt = Annotated[int, Field(gt=0)]
@@ -230,12 +230,7 @@ class HierarchicalPPO(Algorithm):
     ) -> None:
         super().__init__(config, observation_space, action_space, seed, device, skills)
         assert isinstance(config, HierarchicalPPOConfig)
-        name = type(self).__name__
-        if not isinstance(skills, SkillModel):
-            raise TypeError(f"{name} needs `skills=` a trained SkillModel (the harness passes it)")
-        if not skills.closed_loop:
-            raise ValueError(f"{name} needs a closed-loop skill decoder (e.g. preset 'reskill')")
-        self.skill_model: SkillModel = skills.to(device).eval().requires_grad_(False)
+        self.skill_model = frozen_closed_loop_model(skills, type(self).__name__, "reskill", device)
         self.obs_dim = int(np.prod(observation_space.shape))
         self.act_dim = int(np.prod(action_space.shape))
         self.n_z = self.skill_model.latent_dim

@@ -123,3 +123,15 @@ class SkillModel(nn.Module):
         model = cls(int(saved["obs_dim"]), int(saved["act_dim"]), config)
         model.load_state_dict(saved["state_dict"])
         return model.to(device).eval()
+
+
+def frozen_closed_loop_model(
+    skills: Any, algorithm: str, preset: str, device: torch.device
+) -> SkillModel:
+    """The skill model the harness passed to `algorithm` (one that runs the closed-loop decoder
+    at every step), checked, moved to `device` and frozen (eval mode, no gradients)."""
+    if not isinstance(skills, SkillModel):
+        raise TypeError(f"{algorithm} needs `skills=` a trained SkillModel (the harness passes it)")
+    if not skills.closed_loop:
+        raise ValueError(f"{algorithm} needs a closed-loop skill decoder (e.g. preset {preset!r})")
+    return skills.to(device).eval().requires_grad_(False)
