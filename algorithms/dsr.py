@@ -44,7 +44,7 @@ from pydantic import Field
 
 from algorithms.base import TrainContext
 from algorithms.common.hierarchical import HierarchicalPPO, HierarchicalPPOConfig, WeightFn
-from algorithms.common.ppo import gae_over_episodes, normalize, ppo_policy_update, value_update
+from algorithms.common.ppo import normalize
 from algorithms.common.rnd import RND, NumpyRND, refinement_weight
 from algorithms.registry import register_algorithm
 
@@ -102,9 +102,8 @@ class DSR(HierarchicalPPO):
 
     def make_optimizers(self) -> None:
         super().make_optimizers()
-        if "rnd" in self.optimizers:  # the predictor learns at its own rate
-            rnd = self.modules["rnd"]
-            assert isinstance(rnd, RND)
+        rnd = self.modules.get("rnd")
+        if isinstance(rnd, RND):  # only the predictor learns, at its own rate
             self.optimizers["rnd"] = torch.optim.Adam(
                 rnd.predictor.parameters(), lr=self.config.rnd_lr
             )
@@ -125,8 +124,12 @@ class DSR(HierarchicalPPO):
         """w for (s, z): 1 without RND (direct refinement), else the mapped RND error."""
         if rnd is None:
             return 1.0
-        error = rnd.error(np.concatenate([self.low.normalize(s), z]))
+        error = rnd.error(self.rnd_input(s, z))
         return float(refinement_weight(error, self.config.rnd_c, self.config.rnd_k))
+
+    def rnd_input(self, s: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """[normalised s, z], one row or a batch."""
+        return np.concatenate([self.low.normalize(s), z], -1)
 
     def ta_transitions(self, data: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """(R, discount) per skill: R = Σ_{j<h} γ^j r_{t+j} and γ^h (or γ, the ablation)."""
@@ -143,61 +146,25 @@ class DSR(HierarchicalPPO):
     def update(self, ctx: TrainContext) -> None:
         cfg, data = self.config, self.rollout.arrays()
         returns, discounts = self.ta_transitions(data)
-        adv, ret = gae_over_episodes(
-            returns,
-            self.values(self.hl_value, data["obs"]),
-            discounts,
-            data["end"],
-            self.values(self.hl_value, data["next_obs"]),
-            cfg.lam,
-        )
+        adv, ret = self.high_level_advantages(data, returns, discounts)
         advantage = normalize(self.tensor(adv))
-        obs = self.tensor(data["obs"])
         info: dict[str, float] = {"epoch": self.epochs_done + 1}
-        hl = ppo_policy_update(
-            self.hl_policy,
-            self.optimizers["hl_policy"],
-            obs,
-            self.tensor(data["noise"]),
-            advantage,
-            self.tensor(data["log_prob"]),
-            cfg.clip_ratio,
-            cfg.train_pi_iters,
-            cfg.hl_target_kl,
-        )
-        info.update({f"hl_{k}": v for k, v in hl.items()})
-        info["hl_value_loss"] = value_update(
-            self.hl_value, self.optimizers["hl_value"], obs, self.tensor(ret), cfg.train_v_iters
-        )["loss"]
-        residual = self.residual
-        if residual is not None:
+        info.update(self.update_high_level(data, advantage, ret))
+        if self.residual is not None:
             # The same skill-level advantage for every low-level step of the skill.
-            step_advantage = torch.repeat_interleave(
-                advantage, torch.as_tensor(data["length"], device=self.device)
-            )
-            x = self.tensor(data["residual_input"])
-            res = ppo_policy_update(
-                residual,
-                self.optimizers["residual"],
-                x,
-                self.tensor(data["residual_action"]),
-                step_advantage,
-                self.tensor(data["residual_log_prob"]),
-                cfg.clip_ratio,
-                cfg.train_pi_iters,
-                cfg.residual_target_kl,
-            )
-            info.update({f"residual_{k}": v for k, v in res.items()})
-            info["residual_weight"] = float(data["weight"].mean())
+            lengths = torch.as_tensor(data["length"], device=self.device)
+            info.update(self.update_residual(data, torch.repeat_interleave(advantage, lengths)))
         if cfg.refinement == "rnd":
             rnd = self.modules["rnd"]
             assert isinstance(rnd, RND)
-            pairs = self.tensor(data["residual_input"][:, : self.obs_dim + self.n_z])
-            pairs = torch.cat(
-                [self.skill_model.normalize(pairs[:, : self.obs_dim]), pairs[:, self.obs_dim :]], -1
-            )
+            s = data["residual_input"][:, : self.obs_dim]
+            z = np.repeat(data["z"], data["length"], axis=0)  # the skill of every step
             info["rnd_error"] = rnd.fit(
-                pairs, self.optimizers["rnd"], cfg.rnd_epochs, cfg.rnd_batch_size, self.rng
+                self.tensor(self.rnd_input(s, z)),
+                self.optimizers["rnd"],
+                cfg.rnd_epochs,
+                cfg.rnd_batch_size,
+                self.rng,
             )
         info["ta_return_mean"] = float(returns.mean())
         ctx.log(info)

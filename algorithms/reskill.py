@@ -31,13 +31,7 @@ from pydantic import Field
 
 from algorithms.base import TrainContext
 from algorithms.common.hierarchical import HierarchicalPPO, HierarchicalPPOConfig, WeightFn
-from algorithms.common.ppo import (
-    ValueFunction,
-    gae_over_episodes,
-    normalize,
-    ppo_policy_update,
-    value_update,
-)
+from algorithms.common.ppo import ValueFunction, gae_over_episodes, normalize, value_update
 from algorithms.registry import register_algorithm
 
 
@@ -90,33 +84,13 @@ class ReSkill(HierarchicalPPO):
 
     def update(self, ctx: TrainContext) -> None:
         cfg, data = self.config, self.rollout.arrays()
-        residual = self.residual
-        assert residual is not None
         # High level: the undiscounted H-step reward sum, γ per skill step.
         skill_rewards = np.add.reduceat(data["reward"].astype(np.float64), data["start"])
-        hl_adv, hl_ret = gae_over_episodes(
-            skill_rewards,
-            self.values(self.hl_value, data["obs"]),
-            np.full(len(skill_rewards), cfg.gamma),
-            data["end"],
-            self.values(self.hl_value, data["next_obs"]),
-            cfg.lam,
+        hl_adv, hl_ret = self.high_level_advantages(
+            data, skill_rewards, np.full(len(skill_rewards), cfg.gamma)
         )
-        obs = self.tensor(data["obs"])
-        hl = ppo_policy_update(
-            self.hl_policy,
-            self.optimizers["hl_policy"],
-            obs,
-            self.tensor(data["noise"]),
-            normalize(self.tensor(hl_adv)),
-            self.tensor(data["log_prob"]),
-            cfg.clip_ratio,
-            cfg.train_pi_iters,
-            cfg.hl_target_kl,
-        )
-        hl_v = value_update(
-            self.hl_value, self.optimizers["hl_value"], obs, self.tensor(hl_ret), cfg.train_v_iters
-        )
+        info: dict[str, float] = {"epoch": self.epochs_done + 1}
+        info.update(self.update_high_level(data, normalize(self.tensor(hl_adv)), hl_ret))
 
         # Residual: per-step rewards, γ per env step, its own value function. A step ends the
         # episode where its skill did and is the skill's last step; a truncated episode
@@ -139,29 +113,13 @@ class ReSkill(HierarchicalPPO):
             bootstrap,
             cfg.lam,
         )
-        x = self.tensor(data["residual_input"])
-        res = ppo_policy_update(
-            residual,
-            self.optimizers["residual"],
-            x,
-            self.tensor(data["residual_action"]),
-            normalize(self.tensor(res_adv)),
-            self.tensor(data["residual_log_prob"]),
-            cfg.clip_ratio,
-            cfg.train_pi_iters,
-            cfg.residual_target_kl,
-        )
-        res_v = value_update(
-            value_fn, self.optimizers["residual_value"], x, self.tensor(res_ret), cfg.train_v_iters
-        )
-        ctx.log(
-            {
-                "epoch": self.epochs_done + 1,
-                **{f"hl_{k}": v for k, v in hl.items()},
-                "hl_value_loss": hl_v["loss"],
-                **{f"residual_{k}": v for k, v in res.items()},
-                "residual_value_loss": res_v["loss"],
-                "residual_weight": float(data["weight"].mean()),
-                "skill_return_mean": float(skill_rewards.mean()),
-            }
-        )
+        info.update(self.update_residual(data, normalize(self.tensor(res_adv))))
+        info["residual_value_loss"] = value_update(
+            value_fn,
+            self.optimizers["residual_value"],
+            self.tensor(data["residual_input"]),
+            self.tensor(res_ret),
+            cfg.train_v_iters,
+        )["loss"]
+        info["skill_return_mean"] = float(skill_rewards.mean())
+        ctx.log(info)

@@ -470,3 +470,23 @@ def test_gaussian_policy_density_matches_torch_distributions():
     with torch.no_grad():
         policy.log_std.fill_(-5.0)
     assert torch.allclose(policy.distribution(x)[1], torch.full((3,), 0.2))
+
+
+def test_low_level_numpy_sampling_has_the_policy_density():
+    from algorithms.common.hierarchical import LowLevel
+    from algorithms.common.ppo import GaussianPolicy
+
+    torch.manual_seed(0)
+    policy = GaussianPolicy(OBS_DIM + 4 + ACT_DIM, ACT_DIM, (8,), -0.5, (0.2, 1.0))
+    low = LowLevel(untrained_skills(), policy)
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=OBS_DIM + 4 + ACT_DIM).astype(np.float32)
+    noise = rng.normal(size=ACT_DIM).astype(np.float32)
+    action, log_prob = low.sample_residual(x, noise)
+    expected = policy.log_prob(torch.as_tensor(x)[None], torch.as_tensor(action)[None])
+    assert log_prob == pytest.approx(float(expected.detach()), abs=1e-5)
+    assert np.allclose(
+        action,
+        policy.deterministic(torch.as_tensor(x)).numpy() + low.residual_std * noise,
+        atol=1e-6,
+    )

@@ -34,7 +34,13 @@ from torch import nn
 
 from algorithms.base import Algorithm, AlgorithmConfig, TrainContext
 from algorithms.common.numpy_mlp import NumpyMLP
-from algorithms.common.ppo import GaussianPolicy, ValueFunction
+from algorithms.common.ppo import (
+    GaussianPolicy,
+    ValueFunction,
+    gae_over_episodes,
+    ppo_policy_update,
+    value_update,
+)
 from algorithms.skills.config import SkillSelection
 from algorithms.skills.model import SkillModel, frozen_closed_loop_model
 from algorithms.skills.vae import ClosedLoopDecoder
@@ -157,11 +163,16 @@ class LowLevel:
         self.decoder = NumpyMLP.from_torch(decoder.net)
         self.residual_mean: NumpyMLP | None = None
         self.residual_std = np.zeros(0, dtype=np.float32)
+        self._log_density_offset = 0.0  # Σ −log σ − d·log(2π)/2, the same for every sample
         if residual is not None:
             self.residual_mean = NumpyMLP.from_torch(residual.mean_net)
             with torch.no_grad():
                 std = residual.log_std.exp().clamp(residual.std_min, residual.std_max)
             self.residual_std = std.cpu().numpy().astype(np.float32)
+            self._log_density_offset = float(
+                -np.log(self.residual_std.astype(np.float64)).sum()
+                - 0.5 * np.log(2.0 * np.pi) * len(self.residual_std)
+            )
 
     def normalize(self, s: np.ndarray) -> np.ndarray:
         """The observation as the skill model sees it."""
@@ -170,6 +181,12 @@ class LowLevel:
     def decode(self, s: np.ndarray, z: np.ndarray) -> np.ndarray:
         """a_dec = decoder(s, z)."""
         return self.decoder(np.concatenate([self.normalize(s), z]))
+
+    def sample_residual(self, x: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, float]:
+        """a_res = μ(x) + σ·noise for standard-normal `noise`, and log π(a_res | x)."""
+        assert self.residual_mean is not None
+        log_prob = -0.5 * float(np.dot(noise, noise)) + self._log_density_offset
+        return self.residual_mean(x) + self.residual_std * noise, log_prob
 
 
 class HierarchicalResidualPolicy:
@@ -281,13 +298,13 @@ class HierarchicalPPO(Algorithm):
             )
 
     def make_optimizers(self) -> None:
-        """Adam for each network: `pi_lr` for policies, `vf_lr` for value functions."""
+        """Adam for each policy (`pi_lr`) and value function (`vf_lr`); a subclass makes the
+        optimisers of any other network it added."""
         cfg = self.config
         for name, module in self.modules.items():
-            trainable = [p for p in module.parameters() if p.requires_grad]
-            if trainable:
+            if isinstance(module, GaussianPolicy | ValueFunction):
                 lr = cfg.pi_lr if isinstance(module, GaussianPolicy) else cfg.vf_lr
-                self.optimizers[name] = torch.optim.Adam(trainable, lr=lr)
+                self.optimizers[name] = torch.optim.Adam(module.parameters(), lr=lr)
 
     @property
     def hl_policy(self) -> GaussianPolicy:
@@ -340,7 +357,6 @@ class HierarchicalPPO(Algorithm):
 
     def train(self, ctx: TrainContext) -> None:
         cfg = self.config
-        half_log_2pi = 0.5 * np.log(2.0 * np.pi)
         while not ctx.done:
             # Checkpoints happen here; every loop local below starts afresh at reset.
             obs, _ = ctx.env.reset()
@@ -356,10 +372,7 @@ class HierarchicalPPO(Algorithm):
                     x = np.concatenate([s, z, a_dec])
                     if low.residual_mean is not None:
                         noise = self.rng.standard_normal(self.act_dim).astype(np.float32)
-                        a_res = low.residual_mean(x) + low.residual_std * noise
-                        res_log_prob = float(
-                            np.sum(-0.5 * noise**2 - np.log(low.residual_std) - half_log_2pi)
-                        )
+                        a_res, res_log_prob = low.sample_residual(x, noise)
                         weight = self.residual_weight(s, z, skill_start)
                         action = a_dec + weight * a_res
                     else:
@@ -399,6 +412,63 @@ class HierarchicalPPO(Algorithm):
     @torch.no_grad()
     def values(self, value_fn: nn.Module, x: np.ndarray) -> np.ndarray:
         return value_fn(self.tensor(x)).double().cpu().numpy()
+
+    def high_level_advantages(
+        self, data: Mapping[str, np.ndarray], rewards: np.ndarray, discounts: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """GAE advantages and value targets of the skill-level transitions with these rewards
+        and per-skill discounts, bootstrapped from V^h at time limits."""
+        return gae_over_episodes(
+            rewards,
+            self.values(self.hl_value, data["obs"]),
+            discounts,
+            data["end"],
+            self.values(self.hl_value, data["next_obs"]),
+            self.config.lam,
+        )
+
+    def update_high_level(
+        self, data: Mapping[str, np.ndarray], advantages: torch.Tensor, returns: np.ndarray
+    ) -> dict[str, float]:
+        """PPO-clip on π^h with the (normalised) `advantages`, then V^h toward `returns`."""
+        cfg, obs = self.config, self.tensor(data["obs"])
+        info = ppo_policy_update(
+            self.hl_policy,
+            self.optimizers["hl_policy"],
+            obs,
+            self.tensor(data["noise"]),
+            advantages,
+            self.tensor(data["log_prob"]),
+            cfg.clip_ratio,
+            cfg.train_pi_iters,
+            cfg.hl_target_kl,
+        )
+        out = {f"hl_{key}": value for key, value in info.items()}
+        out["hl_value_loss"] = value_update(
+            self.hl_value, self.optimizers["hl_value"], obs, self.tensor(returns), cfg.train_v_iters
+        )["loss"]
+        return out
+
+    def update_residual(
+        self, data: Mapping[str, np.ndarray], advantages: torch.Tensor
+    ) -> dict[str, float]:
+        """PPO-clip on the residual with per-step (normalised) `advantages`."""
+        residual, cfg = self.residual, self.config
+        assert residual is not None
+        info = ppo_policy_update(
+            residual,
+            self.optimizers["residual"],
+            self.tensor(data["residual_input"]),
+            self.tensor(data["residual_action"]),
+            advantages,
+            self.tensor(data["residual_log_prob"]),
+            cfg.clip_ratio,
+            cfg.train_pi_iters,
+            cfg.residual_target_kl,
+        )
+        out = {f"residual_{key}": value for key, value in info.items()}
+        out["residual_weight"] = float(data["weight"].mean())
+        return out
 
     # -- evaluation ----------------------------------------------------------------------------
 
