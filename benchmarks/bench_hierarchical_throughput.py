@@ -16,7 +16,6 @@ rate, i.e. training runs at ≥ 0.75 of it.
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -34,16 +33,6 @@ CHUNK = 8_000
 CHUNKS = 4
 """32,000 env steps: the first epoch (30,000 env steps of 3000 skills) and its update."""
 TARGET_RATIO = 0.75
-
-
-@pytest.fixture
-def one_torch_thread() -> Iterator[None]:
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(threads)
 
 
 class _EnvOnly:

@@ -22,7 +22,6 @@ import subprocess
 import sys
 import textwrap
 import time
-from collections.abc import Iterator
 from typing import Any
 
 import gymnasium as gym
@@ -39,16 +38,6 @@ MEASURED = 600
 ROUNDS = 3
 TARGET_RATIO = 2.0
 """The issue's target: ours at least twice SB3's env steps per second."""
-
-
-@pytest.fixture
-def one_torch_thread() -> Iterator[None]:
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(threads)
 
 
 class _Ours:

@@ -16,6 +16,14 @@ from algorithms.base import Algorithm, FunctionPolicy, Policy, TrainContext
 # One torch thread in tests: the same numbers whatever the core count, and no oversubscription.
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+
+@pytest.fixture(scope="session")
+def artifacts(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """One artifact store for the session's skill-based runs: the tiny datasets and skill models
+    the SPiRL, ReSkill and DSR tests share are built once."""
+    return tmp_path_factory.mktemp("artifacts")
+
+
 SMALL_SAC = {
     "learning_starts": 200,
     "batch_size": 32,

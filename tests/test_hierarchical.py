@@ -7,7 +7,6 @@ env; the runs share one artifact store per test session (tiny datasets and skill
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -59,12 +58,6 @@ RESKILL_TASKS = [
     "reskill/pyramid_stack",
     "reskill/complex_hook",
 ]
-
-
-@pytest.fixture(scope="session")
-def artifacts(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """One artifact store for the session's runs (datasets and skill models built once)."""
-    return tmp_path_factory.mktemp("hierarchical_artifacts")
 
 
 def untrained_skills(seed: int = 0) -> SkillModel:

@@ -7,7 +7,6 @@ store per test session, so each family's tiny dataset and skill model are built 
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -58,12 +57,6 @@ RESKILL_TASKS = [
     "reskill/place_multigoal",
     "reskill/hook",
 ]
-
-
-@pytest.fixture(scope="session")
-def artifacts(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """One artifact store for the session's runs (datasets and skill models built once)."""
-    return tmp_path_factory.mktemp("spirl_artifacts")
 
 
 def untrained_skills(seed: int = 0) -> SkillModel:
