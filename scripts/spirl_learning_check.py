@@ -14,17 +14,11 @@ evaluation curve and passes if the mean return of the last three evaluations bea
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 import tempfile
 from pathlib import Path
 
-import yaml
-
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-from benchmark.__main__ import main as benchmark_main  # noqa: E402
+from _learning_check import run_and_judge
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -62,28 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         "budget": args.budget,
         "eval": {"interval": args.eval_interval, "episodes": args.eval_episodes},
     }
-    suite_path = workdir / "suite.yaml"
-    suite_path.write_text(yaml.safe_dump(suite))
-    results = workdir / "results"
-    code = benchmark_main(
-        ["run", str(suite_path), "--results", str(results), "--artifacts", str(artifacts)]
-    )
-    if code != 0:
-        print(f"the run failed (exit {code}); see {results}", file=sys.stderr)
-        return code
-    [folder] = [p for p in results.iterdir() if p.is_dir()]
-    with (folder / "evals.csv").open() as handle:
-        rows = list(csv.DictReader(handle))
-    for row in rows:
-        print(
-            f"step {int(row['step']):>8}  return {float(row['return']):8.2f}  "
-            f"success {float(row['success']):.2f}"
-        )
-    start = float(rows[0]["return"])
-    end = sum(float(row["return"]) for row in rows[-3:]) / len(rows[-3:])
-    passed = end - start > args.margin
-    print(f"step-0 return {start:.2f}, last-3 mean {end:.2f}: {'PASS' if passed else 'FAIL'}")
-    return 0 if passed else 1
+    return run_and_judge(suite, workdir, artifacts, args.margin)
 
 
 if __name__ == "__main__":
