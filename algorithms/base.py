@@ -22,14 +22,20 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any, ClassVar, Protocol
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Protocol
 
 import gymnasium as gym
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 if TYPE_CHECKING:  # annotations only: importing the contract (and configs) needs no torch
     import torch
+
+
+PositiveInt = Annotated[int, Field(gt=0)]
+"""An int > 0 (config field type)."""
+PositiveFloat = Annotated[float, Field(gt=0)]
+"""A float > 0 (config field type)."""
 
 
 class AlgorithmConfig(BaseModel):

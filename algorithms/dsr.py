@@ -42,14 +42,11 @@ import numpy as np
 import torch
 from pydantic import Field
 
-from algorithms.base import TrainContext
+from algorithms.base import PositiveFloat, PositiveInt, TrainContext
 from algorithms.common.hierarchical import HierarchicalPPO, HierarchicalPPOConfig, WeightFn
 from algorithms.common.ppo import normalize
 from algorithms.common.rnd import RND, NumpyRND, refinement_weight
 from algorithms.registry import register_algorithm
-
-PositiveInt = Annotated[int, Field(gt=0)]
-PositiveFloat = Annotated[float, Field(gt=0)]
 
 
 class DSRConfig(HierarchicalPPOConfig):

@@ -18,13 +18,17 @@ import numpy as np
 import torch
 from pydantic import Field
 
-from algorithms.base import Algorithm, AlgorithmConfig, FunctionPolicy, TrainContext
+from algorithms.base import (
+    Algorithm,
+    AlgorithmConfig,
+    FunctionPolicy,
+    PositiveFloat,
+    PositiveInt,
+    TrainContext,
+)
 from algorithms.common.replay import ReplayBuffer
 from algorithms.common.sac_core import SACCore
 from algorithms.registry import register_algorithm
-
-PositiveInt = Annotated[int, Field(gt=0)]
-PositiveFloat = Annotated[float, Field(gt=0)]
 
 
 class SACConfig(AlgorithmConfig):

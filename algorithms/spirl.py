@@ -39,7 +39,7 @@ import torch
 from pydantic import Field
 from torch import nn
 
-from algorithms.base import Algorithm, AlgorithmConfig, TrainContext
+from algorithms.base import Algorithm, AlgorithmConfig, PositiveFloat, PositiveInt, TrainContext
 from algorithms.common.networks import SquashedGaussianPolicy
 from algorithms.common.replay import Batch, ReplayBuffer
 from algorithms.common.sac_core import SACCore, _adam
@@ -47,9 +47,6 @@ from algorithms.registry import register_algorithm
 from algorithms.skills.config import SkillSelection
 from algorithms.skills.model import SkillModel, frozen_closed_loop_model
 from algorithms.skills.priors import GaussianMLPPrior
-
-PositiveInt = Annotated[int, Field(gt=0)]
-PositiveFloat = Annotated[float, Field(gt=0)]
 
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 

@@ -32,7 +32,7 @@ import torch
 from pydantic import Field
 from torch import nn
 
-from algorithms.base import Algorithm, AlgorithmConfig, TrainContext
+from algorithms.base import Algorithm, AlgorithmConfig, PositiveFloat, PositiveInt, TrainContext
 from algorithms.common.numpy_mlp import NumpyMLP
 from algorithms.common.ppo import (
     GaussianPolicy,
@@ -44,9 +44,6 @@ from algorithms.common.ppo import (
 from algorithms.skills.config import SkillSelection
 from algorithms.skills.model import SkillModel, frozen_closed_loop_model
 from algorithms.skills.vae import ClosedLoopDecoder
-
-PositiveInt = Annotated[int, Field(gt=0)]
-PositiveFloat = Annotated[float, Field(gt=0)]
 
 # How a skill's transition ends its episode (the `end` column of the rollout).
 RUNNING, TERMINATED, TRUNCATED = 0, 1, 2

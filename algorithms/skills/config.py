@@ -16,10 +16,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
 
-from algorithms.base import AlgorithmConfig
+from algorithms.base import AlgorithmConfig, PositiveFloat, PositiveInt
 
-PositiveInt = Annotated[int, Field(gt=0)]
-PositiveFloat = Annotated[float, Field(gt=0)]
 NonNegativeFloat = Annotated[float, Field(ge=0)]
 
 
