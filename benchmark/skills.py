@@ -105,6 +105,17 @@ class SegmentData:
         ]
         return np.concatenate(parts) if parts else np.zeros(0, np.int64)
 
+    def random_window_per_episode(
+        self, episodes: np.ndarray, horizon: int, stride: int, rng: np.random.Generator
+    ) -> np.ndarray:
+        """One window start drawn uniformly from each episode's windows (episodes shorter than
+        `horizon` give none), in the order of `episodes`."""
+        first, end = self.bounds[episodes, 0], self.bounds[episodes, 1]
+        count = (end - horizon - first) // stride + 1
+        keep = count > 0
+        first, count = first[keep], count[keep]
+        return first + stride * (rng.random(len(first)) * count).astype(np.int64)
+
     def gather(self, starts: np.ndarray, horizon: int) -> tuple[np.ndarray, np.ndarray]:
         """States (B, H, obs_dim) and actions (B, H, act_dim) of the segments (copies of only
         those rows)."""
@@ -237,8 +248,16 @@ def train_skill_model(
     opt_prior = _optimizer(config.optimizer, model.prior.parameters(), config.prior_lr)
     schedule = torch.optim.lr_scheduler.ExponentialLR(opt_prior, gamma=config.prior_lr_decay)
     generator = torch.Generator().manual_seed(config.seed)
-    batch = min(config.batch_size, len(train_starts))
-    n_batches = len(train_starts) // batch
+    per_episode = config.epoch_samples == "window_per_episode"
+    windows_per_epoch = (
+        int(np.count_nonzero(np.diff(data.bounds[train_eps], axis=1)[:, 0] >= config.horizon))
+        if per_episode
+        else len(train_starts)
+    )
+    if windows_per_epoch < 2:
+        raise ValueError(f"{dataset_dir}: fewer than 2 training episodes of {config.horizon} steps")
+    batch = min(config.batch_size, windows_per_epoch)
+    n_batches = windows_per_epoch // batch
     epoch, iteration, rows = 0, 0, []
 
     checkpoint = _Checkpoint(Path(resume_dir) / "checkpoint.pt") if resume_dir else None
@@ -263,9 +282,15 @@ def train_skill_model(
     try:
         while epoch < config.epochs:
             model.train()
-            order = np.random.default_rng(
-                np.random.SeedSequence(config.seed, spawn_key=(1, epoch))
-            ).permutation(train_starts)
+            rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(1, epoch)))
+            if per_episode:
+                order = rng.permutation(
+                    data.random_window_per_episode(
+                        train_eps, config.horizon, config.segment_stride, rng
+                    )
+                )
+            else:
+                order = rng.permutation(train_starts)
             sums = np.zeros(4)
             for b in range(n_batches):
                 s, a = _to_tensors(
@@ -336,7 +361,11 @@ def train_skill_model(
     summary = {
         "dataset": Path(dataset_dir).name,
         "episodes": {"train": len(train_eps), "validation": len(val_eps)},
-        "segments": {"train": len(train_starts), "validation_scored": len(val_starts)},
+        "segments": {
+            "train": len(train_starts),
+            "per_epoch": n_batches * batch,
+            "validation_scored": len(val_starts),
+        },
         "iterations": iteration,
         "final": rows[-1] if rows else {},
     }

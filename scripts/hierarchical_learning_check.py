@@ -2,10 +2,10 @@
 rise above their first evaluation on reskill/slippery_push and reskill/table_cleanup?
 
 Runs the (algorithm × task) cells through the normal harness (`python -m benchmark run`) with a
-reduced skill stage (ReSkill's skill model on 4,000 demonstration episodes, 20 epochs, lr 1e-3
-instead of 40,000 / 200 / 1e-4) and a budget sized for under 30 minutes per run on one of two
-cores, then prints each run's evaluation curve and passes a run if the mean return of its last
-three evaluations beats its step-0 return by `--margin`.
+reduced skill stage (ReSkill's skill model, 200 epochs of one window per episode, on 4,000
+demonstration episodes instead of 40,000) and a budget sized for under 30 minutes per run on one
+of two cores, then prints each run's evaluation curve and passes a run if the mean return of its
+last three evaluations beats its step-0 return by `--margin`.
 
     python scripts/hierarchical_learning_check.py                 # the check (~1 h on 2 cores)
     python scripts/hierarchical_learning_check.py --budget 2000 --episodes 12 --epochs 1 \\
@@ -29,8 +29,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--tasks", nargs="+", default=["reskill/slippery_push", "reskill/table_cleanup"]
     )
     parser.add_argument("--episodes", type=int, default=4000, help="demonstration episodes")
-    parser.add_argument("--epochs", type=int, default=20, help="skill-model epochs")
-    parser.add_argument("--skill-lr", type=float, default=1e-3, help="skill VAE learning rate")
+    parser.add_argument("--epochs", type=int, default=200, help="skill-model epochs")
+    parser.add_argument(
+        "--skill-lr", type=float, default=1e-4, help="skill VAE learning rate (ReSkill: 1e-4)"
+    )
     parser.add_argument("--budget", type=int, default=400_000, help="env steps per run")
     parser.add_argument(
         "--hl-steps", type=int, default=500, help="high-level steps per PPO epoch (ReSkill: 3000)"

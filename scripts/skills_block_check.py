@@ -1,6 +1,6 @@
 """Skill model on the ReSkill block dataset: held-out reconstruction, prior NLL, closed-loop replay.
 
-    python scripts/skills_block_check.py --episodes 4000 --workers 2 --set epochs=10
+    python scripts/skills_block_check.py --episodes 4000 --workers 2 --set validation_segments=2000
 
 1. Builds (or finds) the block dataset (ReSkill's Perlin action noise) and the skill model of the
    preset (default reskill) in the artifact store, and reads the held-out metrics of its last
@@ -12,7 +12,9 @@
    H-step window starting at k·H (the last window is the final H steps) is encoded to its
    posterior mean z, and the closed-loop decoder acts for H steps from the env's actual states.
    A replay succeeds if `info["success"]` holds at any step. The demonstrations' own actions are
-   replayed too, as a check that the env reproduces them.
+   replayed too, as a check that the env reproduces them, and so are the decoded actions computed
+   on the demonstration's own states (teacher forcing) executed open loop: the gap between that
+   and the closed-loop rate is what feeding the decoder its own states costs.
 
 Prints a JSON report (and writes it with --out).
 """
@@ -66,6 +68,31 @@ def replay(
     return success
 
 
+def teacher_forced(model: SkillModel, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    """The decoder's actions on the demonstration's own states, window by window (the same
+    windows and posterior means as `replay`; a step in two windows takes the later one's)."""
+    horizon, length = model.horizon, len(actions)
+    starts = [min(k * horizon, length - horizon) for k in range(math.ceil(length / horizon))]
+    segments = np.stack([states[s : s + horizon] for s in starts])
+    with torch.no_grad():
+        z, _ = model.encode(segments, np.stack([actions[s : s + horizon] for s in starts]))
+        decoded = model.decode_sequence(z, segments).numpy()
+    out = np.zeros_like(actions)
+    for k, s in enumerate(starts):
+        out[s : s + horizon] = decoded[k]
+    return out
+
+
+def execute(env: Any, env_seed: int, actions: np.ndarray) -> bool:
+    """Whether executing `actions` open loop from the reset of `env_seed` succeeds."""
+    env.reset(seed=env_seed)
+    success = False
+    for action in actions:
+        _, _, _, _, info = env.step(action)
+        success |= bool(info["success"])
+    return success
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=4000, help="training dataset episodes")
@@ -100,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     demos = reskill_collect.load(demos_dir)
     env = TASK_CLASSES[DATA_TASKS[FAMILY]]()
-    decoded_ok = recorded_ok = tried = 0
+    decoded_ok = recorded_ok = open_loop_ok = tried = 0
     for (start, end), (index, _, ok) in zip(
         demos["episode_bounds"], demos["episode_info"], strict=True
     ):
@@ -112,13 +139,11 @@ def main(argv: list[str] | None = None) -> int:
         if not np.allclose(obs0, states[0], atol=1e-5):
             raise RuntimeError(f"demo {index}: the reset does not reproduce its start state")
         decoded = replay(model, env, obs0, states, actions)
-        env.reset(seed=env_seed)
-        recorded = False
-        for action in actions:
-            _, _, _, _, info = env.step(action)
-            recorded |= bool(info["success"])
+        recorded = execute(env, env_seed, actions)
+        open_loop = execute(env, env_seed, teacher_forced(model, states, actions))
         decoded_ok += decoded
         recorded_ok += recorded
+        open_loop_ok += open_loop
         tried += 1
 
     report = {
@@ -150,6 +175,7 @@ def main(argv: list[str] | None = None) -> int:
             "decoded_skill_successes": decoded_ok,
             "decoded_success_rate": decoded_ok / max(tried, 1),
             "recorded_action_successes": recorded_ok,
+            "teacher_forced_open_loop_successes": open_loop_ok,
         },
     }
     text = json.dumps(report, indent=1)

@@ -24,7 +24,7 @@ from _learning_check import run_and_judge
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=4000, help="demonstration episodes")
-    parser.add_argument("--epochs", type=int, default=20, help="skill-model epochs")
+    parser.add_argument("--epochs", type=int, default=200, help="skill-model epochs (SPiRL: 200)")
     parser.add_argument("--budget", type=int, default=150_000, help="env steps of SPiRL")
     parser.add_argument("--eval-interval", type=int, default=10_000)
     parser.add_argument("--eval-episodes", type=int, default=10)

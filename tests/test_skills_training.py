@@ -20,7 +20,9 @@ from benchmark.skills import (
     write_synthetic_dataset,
 )
 
-FAST = {"lr": 1e-3, "flow_hidden": 64, "epochs": 8}
+# Every window each epoch: the fit needs a few hundred iterations, which one window per episode
+# of 300 episodes would take ~150 epochs (and as many validation passes) to reach.
+FAST = {"lr": 1e-3, "flow_hidden": 64, "epochs": 8, "epoch_samples": "all_windows"}
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +71,38 @@ def test_model_roundtrip_and_interface(fitted: tuple[Path, Path], tmp_path: Path
         again = SkillModel.load(tmp_path / "copy")
         torch.testing.assert_close(again.decode(states[:, 0], mean), step)
     assert float(np.abs(recon.numpy() - actions).mean()) < 0.2
+
+
+def test_one_random_window_per_episode() -> None:
+    """The papers' epoch: each training episode gives one window, drawn uniformly from its
+    windows, reproducibly from the seed; episodes shorter than H give none."""
+    data = SegmentData.__new__(SegmentData)
+    data.bounds = np.array([[0, 12], [12, 15], [15, 40], [40, 50]])
+    episodes = np.array([0, 1, 2, 3])
+
+    def draw(seed: int) -> np.ndarray:
+        return data.random_window_per_episode(episodes, 10, 1, np.random.default_rng(seed))
+
+    draws = np.stack([draw(seed) for seed in range(400)])
+    assert draws.shape == (400, 3)  # episode 1 (3 steps) has no 10-step window
+    for column, (first, last) in enumerate([(0, 2), (15, 30), (40, 40)]):
+        assert set(draws[:, column]) == set(range(first, last + 1))  # every window, no other
+    np.testing.assert_array_equal(draw(7), draw(7))
+
+
+def test_default_epoch_is_one_window_per_episode(tmp_path: Path) -> None:
+    from benchmark.skills import train_skill_model
+
+    write_synthetic_dataset(tmp_path / "data", episodes=60)
+    config = resolve_skill_config("reskill", {"epochs": 3, "batch_size": 16, "flow_hidden": 32})
+    assert config.epoch_samples == "window_per_episode"
+    summary = train_skill_model(
+        tmp_path / "data", config, tmp_path / "out", progress=False, plot=False
+    )
+    train_episodes = summary["episodes"]["train"]  # all synthetic episodes exceed H steps
+    assert summary["segments"]["per_epoch"] == train_episodes // 16 * 16
+    assert summary["iterations"] == 3 * (train_episodes // 16)
+    assert summary["segments"]["train"] > 2 * train_episodes  # all_windows would be far longer
 
 
 @pytest.mark.parametrize("preset", ["spirl", "spirl_open_loop"])

@@ -37,9 +37,15 @@ class SkillConfig(AlgorithmConfig):
     """Fraction of episodes held out for validation (split by episode, seeded; ours)."""
     validation_segments: PositiveInt = 20_000
     """At most this many held-out segments (a fixed seeded subset) are scored each epoch."""
-    normalize_obs: bool = True
+    epoch_samples: Literal["window_per_episode", "all_windows"] = "window_per_episode"
+    """What one epoch is: one random H-step window of every training episode (SPiRL's and
+    ReSkill's datasets have one item per episode, cropped at random), or every window once (ours;
+    about episode length / stride times as many iterations per epoch)."""
+    normalize_obs: bool = False
     """Standardise observations with the training split's mean and std (ours; the stats are saved
-    in the model and applied inside `SkillModel`)."""
+    in the model and applied inside `SkillModel`). SPiRL and ReSkill feed raw observations; on the
+    block data, standardising makes the decoder copy the previous action from the (×dt, tiny)
+    velocity entries, and its closed-loop replays fail (`scripts/skills_block_check.py`)."""
     action_clip: PositiveFloat | None = 1.0
     """Clip dataset actions to ±this before training (ours: the env clips to [-1, 1], so the clipped
     action is the executed one; the demonstrations store unclipped controller outputs). None keeps
@@ -118,6 +124,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     # later experiments use), with the settings of its block-stacking config.
     "spirl": {
         "horizon": 10,  # SPiRL: H = 10
+        "epoch_samples": "window_per_episode",  # SPiRL: an epoch = the trajectories, each cropped
+        "normalize_obs": False,  # SPiRL: raw states (its data loader has no normalisation)
         "latent_dim": 10,  # SPiRL: nz_vae 10
         "encoder_input": "state_actions",  # closed-loop SPiRL encodes [a_t, s_t]
         "encoder_hidden": 128,  # SPiRL: LSTM hidden 128
@@ -143,6 +151,8 @@ PRESETS: dict[str, dict[str, Any]] = {
     # ReSkill's skill model (krishanrana/reskill `reskill/models/skill_vae.py`, `rnvp.py`).
     "reskill": {
         "horizon": 10,  # ReSkill: sub-sequences of 10 steps
+        "epoch_samples": "window_per_episode",  # ReSkill: SkillsDataset len = episodes, random crop
+        "normalize_obs": False,  # ReSkill: raw observations (skill_dataloader applies none)
         "latent_dim": 4,  # ReSkill: n_z 4
         "encoder_input": "state_actions",  # ReSkill: LSTM over (s, a)
         "encoder_hidden": 128,  # ReSkill: LSTM hidden 128, 1 layer
