@@ -32,6 +32,19 @@ SMALL_SAC = {
 }
 
 
+def stop_after_resets(n: int) -> Callable[[], bool]:
+    """A `should_stop` for `run_cell` that asks the run to stop at its (n + 1)-th episode reset
+    (the harness polls it at every reset), to interrupt a run at a known step."""
+    resets = 0
+
+    def should_stop() -> bool:
+        nonlocal resets
+        resets += 1
+        return resets > n
+
+    return should_stop
+
+
 def small_suite(**changes: Any) -> dict[str, Any]:
     """A valid suite that finishes in seconds: SAC on Pendulum, 600 steps."""
     suite: dict[str, Any] = {

@@ -31,6 +31,7 @@ from benchmark.plan import expand
 from benchmark.runner import RunOptions, run_cell
 from benchmark.spec import load_suite, validate_suite
 from benchmark.store import RunFolder
+from tests.conftest import stop_after_resets
 from tests.test_runner import eval_table
 from tests.test_spirl import ACT_DIM, OBS_DIM, ToyEnv
 
@@ -414,14 +415,9 @@ def test_checkpoint_resume_gives_the_same_evaluation_rows(name, write_suite, tmp
     options = RunOptions(artifacts=artifacts)
     full = run_cell(cell.resolved, tmp_path / "full" / cell.folder_name, options=options)
     assert full.status == "done", full.reason
-    resets = {"n": 0}
-
-    def stop_after_five_resets() -> bool:
-        resets["n"] += 1
-        return resets["n"] > 5
 
     folder = tmp_path / "resumed" / cell.folder_name
-    first = run_cell(cell.resolved, folder, should_stop=stop_after_five_resets, options=options)
+    first = run_cell(cell.resolved, folder, should_stop=stop_after_resets(5), options=options)
     assert first.status == "interrupted" and first.steps == 250  # the 6th reset
     checkpoint = RunFolder(folder).load_checkpoint()
     assert checkpoint is not None

@@ -21,7 +21,7 @@ from benchmark.plan import expand
 from benchmark.runner import run_cell
 from benchmark.spec import load_suite
 from benchmark.store import RunFolder
-from tests.conftest import RandomActingAlgorithm, small_suite
+from tests.conftest import RandomActingAlgorithm, small_suite, stop_after_resets
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -108,14 +108,8 @@ def test_stop_request_checkpoints_and_resume_matches(write_suite, tmp_path):
     full = run_cell(cell.resolved, tmp_path / "full" / cell.folder_name)
     assert full.status == "done"
 
-    resets = {"n": 0}
-
-    def stop_after_three_resets() -> bool:
-        resets["n"] += 1
-        return resets["n"] > 3
-
     folder = tmp_path / "resumed" / cell.folder_name
-    first = run_cell(cell.resolved, folder, should_stop=stop_after_three_resets)
+    first = run_cell(cell.resolved, folder, should_stop=stop_after_resets(3))
     assert first.status == "interrupted" and first.steps == 600
     assert RunFolder(folder).load_checkpoint()["harness"]["steps"] == 600
     second = run_cell(cell.resolved, folder)

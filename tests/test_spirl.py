@@ -29,6 +29,7 @@ from benchmark.plan import expand
 from benchmark.runner import RunOptions, run_cell
 from benchmark.spec import load_suite, validate_suite
 from benchmark.store import RunFolder
+from tests.conftest import stop_after_resets
 from tests.test_runner import eval_table
 
 TINY_SKILLS: dict[str, Any] = {
@@ -251,14 +252,9 @@ def test_checkpoint_resume_gives_the_same_evaluation_rows(write_suite, tmp_path,
     options = RunOptions(artifacts=artifacts)
     full = run_cell(cell.resolved, tmp_path / "full" / cell.folder_name, options=options)
     assert full.status == "done", full.reason
-    resets = {"n": 0}
-
-    def stop_after_three_resets() -> bool:
-        resets["n"] += 1
-        return resets["n"] > 3
 
     folder = tmp_path / "resumed" / cell.folder_name
-    first = run_cell(cell.resolved, folder, should_stop=stop_after_three_resets, options=options)
+    first = run_cell(cell.resolved, folder, should_stop=stop_after_resets(3), options=options)
     assert first.status == "interrupted" and first.steps == 150  # 4th reset
     checkpoint = RunFolder(folder).load_checkpoint()
     assert checkpoint is not None and checkpoint["harness"]["steps"] == 150
