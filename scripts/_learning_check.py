@@ -1,11 +1,13 @@
-"""What the learning-check scripts share: run a suite through the harness, print each run's
-evaluation curve, and judge it: a run passes if the mean return of its last three evaluations
-beats its step-0 return by `margin`."""
+"""What the learning-check scripts share: their common options, their work folders, and running a
+suite through the harness, printing each run's evaluation curve, and judging it: a run passes if
+the mean return of its last three evaluations beats its step-0 return by `margin`."""
 
 from __future__ import annotations
 
+import argparse
 import csv
 import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +17,29 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from benchmark.__main__ import main as benchmark_main  # noqa: E402
+
+
+def add_common_arguments(
+    parser: argparse.ArgumentParser, *, epochs_help: str, budget: int, budget_help: str
+) -> None:
+    """The options of every learning check: skill data and epochs, budget, evaluation, seed, the
+    pass margin and the work folders (the evaluation interval is added by each script)."""
+    parser.add_argument("--episodes", type=int, default=4000, help="demonstration episodes")
+    parser.add_argument("--epochs", type=int, default=200, help=epochs_help)
+    parser.add_argument("--budget", type=int, default=budget, help=budget_help)
+    parser.add_argument("--eval-episodes", type=int, default=10)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--margin", type=float, default=1.0, help="required return gain")
+    parser.add_argument("--workdir", type=Path, default=None, help="default: a temp folder")
+    parser.add_argument("--artifacts", type=Path, default=None, help="default: <workdir>/artifacts")
+
+
+def work_folders(args: argparse.Namespace, prefix: str) -> tuple[Path, Path]:
+    """(workdir, artifacts) from `--workdir` (default: a new temp folder named `prefix`...) and
+    `--artifacts` (default: <workdir>/artifacts); the workdir is created."""
+    workdir: Path = args.workdir or Path(tempfile.mkdtemp(prefix=prefix))
+    workdir.mkdir(parents=True, exist_ok=True)
+    return workdir, args.artifacts or workdir / "artifacts"
 
 
 def run_and_judge(

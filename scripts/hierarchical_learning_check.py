@@ -16,42 +16,33 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
-from pathlib import Path
 
-from _learning_check import run_and_judge
+from _learning_check import add_common_arguments, run_and_judge, work_folders
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_common_arguments(
+        parser, epochs_help="skill-model epochs", budget=400_000, budget_help="env steps per run"
+    )
     parser.add_argument("--algorithms", nargs="+", default=["dsr", "reskill"])
     parser.add_argument(
         "--tasks", nargs="+", default=["reskill/slippery_push", "reskill/table_cleanup"]
     )
-    parser.add_argument("--episodes", type=int, default=4000, help="demonstration episodes")
-    parser.add_argument("--epochs", type=int, default=200, help="skill-model epochs")
     parser.add_argument(
         "--skill-lr", type=float, default=1e-4, help="skill VAE learning rate (ReSkill: 1e-4)"
     )
-    parser.add_argument("--budget", type=int, default=400_000, help="env steps per run")
     parser.add_argument(
         "--hl-steps", type=int, default=500, help="high-level steps per PPO epoch (ReSkill: 3000)"
     )
     parser.add_argument("--eval-interval", type=int, default=20_000)
-    parser.add_argument("--eval-episodes", type=int, default=10)
-    parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--margin", type=float, default=1.0, help="required return gain")
-    parser.add_argument("--workdir", type=Path, default=None, help="default: a temp folder")
-    parser.add_argument("--artifacts", type=Path, default=None, help="default: <workdir>/artifacts")
     return parser.parse_args(argv)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    workdir = args.workdir or Path(tempfile.mkdtemp(prefix="hierarchical_check_"))
-    workdir.mkdir(parents=True, exist_ok=True)
-    artifacts = args.artifacts or workdir / "artifacts"
+    workdir, artifacts = work_folders(args, "hierarchical_check_")
     skills = {
         "preset": "reskill",
         "overrides": {

@@ -15,31 +15,25 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
-from pathlib import Path
 
-from _learning_check import run_and_judge
+from _learning_check import add_common_arguments, run_and_judge, work_folders
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=4000, help="demonstration episodes")
-    parser.add_argument("--epochs", type=int, default=200, help="skill-model epochs (SPiRL: 200)")
-    parser.add_argument("--budget", type=int, default=150_000, help="env steps of SPiRL")
+    add_common_arguments(
+        parser,
+        epochs_help="skill-model epochs (SPiRL: 200)",
+        budget=150_000,
+        budget_help="env steps of SPiRL",
+    )
     parser.add_argument("--eval-interval", type=int, default=10_000)
-    parser.add_argument("--eval-episodes", type=int, default=10)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--margin", type=float, default=1.0, help="required return gain")
-    parser.add_argument("--workdir", type=Path, default=None, help="default: a temp folder")
-    parser.add_argument("--artifacts", type=Path, default=None, help="default: <workdir>/artifacts")
     return parser.parse_args(argv)
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    workdir = args.workdir or Path(tempfile.mkdtemp(prefix="spirl_check_"))
-    workdir.mkdir(parents=True, exist_ok=True)
-    artifacts = args.artifacts or workdir / "artifacts"
+    workdir, artifacts = work_folders(args, "spirl_check_")
     suite = {
         "name": "spirl-learning-check",
         "tasks": ["reskill/place_multigoal"],
