@@ -43,21 +43,25 @@ from benchmark.tasks.reskill.tasks import DATA_TASKS, TASK_CLASSES
 FAMILY = "blocks"
 
 
-def replay(
-    model: SkillModel, env: Any, obs0: np.ndarray, states: np.ndarray, actions: np.ndarray
-) -> bool:
-    """Whether the decoded skills of one demonstration succeed; the env is reset already (obs0
-    is the reset observation)."""
+def encode_windows(
+    model: SkillModel, states: np.ndarray, actions: np.ndarray
+) -> tuple[list[int], np.ndarray, torch.Tensor]:
+    """A demonstration's H-step windows starting at k·H (the last one is the final H steps):
+    their starts, their states (windows, H, obs_dim) and their posterior means z."""
     horizon, length = model.horizon, len(actions)
     starts = [min(k * horizon, length - horizon) for k in range(math.ceil(length / horizon))]
+    segments = np.stack([states[s : s + horizon] for s in starts])
     with torch.no_grad():
-        z, _ = model.encode(
-            np.stack([states[s : s + horizon] for s in starts]),
-            np.stack([actions[s : s + horizon] for s in starts]),
-        )
+        z, _ = model.encode(segments, np.stack([actions[s : s + horizon] for s in starts]))
+    return starts, segments, z
+
+
+def replay(model: SkillModel, env: Any, obs0: np.ndarray, z: torch.Tensor) -> bool:
+    """Whether the skills z (one per window) decoded closed loop succeed; the env is reset
+    already (obs0 is the reset observation)."""
     obs, success, steps = obs0, False, 0
-    for k in range(len(starts)):
-        for _ in range(horizon):
+    for k in range(len(z)):
+        for _ in range(model.horizon):
             if steps >= env.horizon:
                 break
             with torch.no_grad():
@@ -68,18 +72,16 @@ def replay(
     return success
 
 
-def teacher_forced(model: SkillModel, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
-    """The decoder's actions on the demonstration's own states, window by window (the same
-    windows and posterior means as `replay`; a step in two windows takes the later one's)."""
-    horizon, length = model.horizon, len(actions)
-    starts = [min(k * horizon, length - horizon) for k in range(math.ceil(length / horizon))]
-    segments = np.stack([states[s : s + horizon] for s in starts])
+def teacher_forced(
+    model: SkillModel, starts: list[int], segments: np.ndarray, z: torch.Tensor, length: int
+) -> np.ndarray:
+    """The decoder's actions on the demonstration's own states, window by window (a step in two
+    windows takes the later one's): `length` actions."""
     with torch.no_grad():
-        z, _ = model.encode(segments, np.stack([actions[s : s + horizon] for s in starts]))
         decoded = model.decode_sequence(z, segments).numpy()
-    out = np.zeros_like(actions)
+    out = np.zeros((length, decoded.shape[-1]), dtype=decoded.dtype)
     for k, s in enumerate(starts):
-        out[s : s + horizon] = decoded[k]
+        out[s : s + model.horizon] = decoded[k]
     return out
 
 
@@ -138,9 +140,11 @@ def main(argv: list[str] | None = None) -> int:
         obs0, _ = env.reset(seed=env_seed)
         if not np.allclose(obs0, states[0], atol=1e-5):
             raise RuntimeError(f"demo {index}: the reset does not reproduce its start state")
-        decoded = replay(model, env, obs0, states, actions)
+        starts, segments, z = encode_windows(model, states, actions)
+        decoded = replay(model, env, obs0, z)
         recorded = execute(env, env_seed, actions)
-        open_loop = execute(env, env_seed, teacher_forced(model, states, actions))
+        forced = teacher_forced(model, starts, segments, z, len(actions))
+        open_loop = execute(env, env_seed, forced)
         decoded_ok += decoded
         recorded_ok += recorded
         open_loop_ok += open_loop
