@@ -105,15 +105,19 @@ class SegmentData:
         ]
         return np.concatenate(parts) if parts else np.zeros(0, np.int64)
 
+    def window_counts(self, episodes: np.ndarray, horizon: int, stride: int = 1) -> np.ndarray:
+        """How many H-step windows (starts `stride` apart) each episode has; 0 if shorter."""
+        lengths = self.bounds[episodes, 1] - self.bounds[episodes, 0]
+        return np.maximum((lengths - horizon) // stride + 1, 0)
+
     def random_window_per_episode(
         self, episodes: np.ndarray, horizon: int, stride: int, rng: np.random.Generator
     ) -> np.ndarray:
         """One window start drawn uniformly from each episode's windows (episodes shorter than
         `horizon` give none), in the order of `episodes`."""
-        first, end = self.bounds[episodes, 0], self.bounds[episodes, 1]
-        count = (end - horizon - first) // stride + 1
+        count = self.window_counts(episodes, horizon, stride)
         keep = count > 0
-        first, count = first[keep], count[keep]
+        first, count = self.bounds[episodes, 0][keep], count[keep]
         return first + stride * (rng.random(len(first)) * count).astype(np.int64)
 
     def gather(self, starts: np.ndarray, horizon: int) -> tuple[np.ndarray, np.ndarray]:
@@ -250,7 +254,7 @@ def train_skill_model(
     generator = torch.Generator().manual_seed(config.seed)
     per_episode = config.epoch_samples == "window_per_episode"
     windows_per_epoch = (
-        int(np.count_nonzero(np.diff(data.bounds[train_eps], axis=1)[:, 0] >= config.horizon))
+        int(np.count_nonzero(data.window_counts(train_eps, config.horizon, config.segment_stride)))
         if per_episode
         else len(train_starts)
     )
