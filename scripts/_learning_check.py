@@ -17,6 +17,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from benchmark.__main__ import main as benchmark_main  # noqa: E402
+from benchmark.skills_cli import parse_overrides  # noqa: E402
 
 
 def add_common_arguments(
@@ -32,6 +33,21 @@ def add_common_arguments(
     parser.add_argument("--margin", type=float, default=1.0, help="required return gain")
     parser.add_argument("--workdir", type=Path, default=None, help="default: a temp folder")
     parser.add_argument("--artifacts", type=Path, default=None, help="default: <workdir>/artifacts")
+    parser.add_argument(
+        "--skill-set",
+        dest="skill_set",
+        action="append",
+        default=[],
+        metavar="K=V",
+        help="more skill-config overrides (VALUE as YAML), e.g. validation_segments=2000 to reuse "
+        "a model that scripts/skills_block_check.py built",
+    )
+
+
+def skill_overrides(args: argparse.Namespace, **overrides: Any) -> dict[str, Any]:
+    """The skill-config overrides of a learning check: `overrides` (the script's own), then
+    every `--skill-set` (validated later, with the suite)."""
+    return {**overrides, **parse_overrides(args.skill_set)}
 
 
 def work_folders(args: argparse.Namespace, prefix: str) -> tuple[Path, Path]:

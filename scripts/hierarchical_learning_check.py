@@ -17,7 +17,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from _learning_check import add_common_arguments, run_and_judge, work_folders
+from _learning_check import add_common_arguments, run_and_judge, skill_overrides, work_folders
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -45,11 +45,9 @@ def main(argv: list[str] | None = None) -> int:
     workdir, artifacts = work_folders(args, "hierarchical_check_")
     skills = {
         "preset": "reskill",
-        "overrides": {
-            "dataset_episodes": args.episodes,
-            "epochs": args.epochs,
-            "lr": args.skill_lr,
-        },
+        "overrides": skill_overrides(
+            args, dataset_episodes=args.episodes, epochs=args.epochs, lr=args.skill_lr
+        ),
     }
     settings = {"skills": skills, "hl_steps_per_epoch": args.hl_steps}
     suite = {

@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from _learning_check import add_common_arguments, run_and_judge, work_folders
+from _learning_check import add_common_arguments, run_and_judge, skill_overrides, work_folders
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -41,7 +41,9 @@ def main(argv: list[str] | None = None) -> int:
             "spirl": {
                 "skills": {
                     "preset": "spirl",
-                    "overrides": {"dataset_episodes": args.episodes, "epochs": args.epochs},
+                    "overrides": skill_overrides(
+                        args, dataset_episodes=args.episodes, epochs=args.epochs
+                    ),
                 },
                 "warmup_steps": min(5000, args.budget // 10),
             }
