@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 import torch
 from pydantic import ValidationError
 
 from algorithms.skills.config import PRESETS, SkillConfig, SkillSelection, resolve_skill_config
+from algorithms.skills.model import SkillModel
 from algorithms.skills.priors import ConditionalRealNVP, GaussianMLPPrior, SkillPrior
 
 OBS = 5
@@ -110,3 +112,38 @@ def test_overrides_are_validated() -> None:
         SkillSelection(preset="spirl", overrides={"latent": 3})
     assert SkillSelection(preset="spirl", overrides={"epochs": 2}).resolve().epochs == 2
     assert all(f.description for f in SkillConfig.model_fields.values())
+
+
+@pytest.mark.parametrize("make", [_random_flow, _gaussian_prior])
+def test_numpy_inverse_matches_torch(make) -> None:
+    """The numpy copy the hierarchical algorithms act with computes the same z as `inverse`, for a
+    batch and for one row."""
+    prior = make().float()
+    g = torch.Generator().manual_seed(2)
+    n = torch.randn(32, prior.latent_dim, generator=g) * 1.5
+    s = torch.randn(32, OBS, generator=g)
+    with torch.no_grad():
+        expected = prior.inverse(n, s).numpy()
+    inverse = prior.numpy_inverse()
+    np.testing.assert_allclose(inverse(n.numpy(), s.numpy()), expected, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(
+        inverse(n[3].numpy(), s[3].numpy()), expected[3], rtol=1e-5, atol=1e-5
+    )
+
+
+def test_skill_model_numpy_prior_inverse_normalizes_like_torch() -> None:
+    """`SkillModel.numpy_prior_inverse` takes raw observations, as `prior_inverse` does."""
+    cfg = resolve_skill_config("reskill", {"flow_hidden": 32})
+    torch.manual_seed(3)
+    model = SkillModel(OBS, 2, cfg).eval()
+    with torch.no_grad():
+        for p in model.prior.parameters():
+            p.normal_(0.0, 0.15)
+        model.obs_mean.copy_(torch.linspace(-1.0, 1.0, OBS))
+        model.obs_std.copy_(torch.linspace(0.5, 2.0, OBS))
+    g = torch.Generator().manual_seed(4)
+    n, obs = torch.randn(8, cfg.latent_dim, generator=g), torch.randn(8, OBS, generator=g) * 3
+    with torch.no_grad():
+        expected = model.prior_inverse(n, obs).numpy()
+    inverse = model.numpy_prior_inverse()
+    np.testing.assert_allclose(inverse(n.numpy(), obs.numpy()), expected, rtol=1e-5, atol=1e-5)

@@ -7,7 +7,8 @@
                  a_t = a_dec + w_t·a_res, with a refinement weight w_t in [0, 1]
 
 Acting runs the low level's networks as numpy copies (`LowLevel`, see `algorithms.common.
-numpy_mlp`): at one row per env step torch's per-op overhead would cost more than the env step.
+numpy_mlp`), and the prior's inverse too (`SkillModel.numpy_prior_inverse`): at one row per env
+step torch's per-op overhead would cost more than the env step.
 Data are collected on-policy for an epoch of `hl_steps_per_epoch` high-level steps, always whole
 episodes (an epoch ends at the first episode end after that many skills; ReSkill's epochs are 40
 whole episodes per worker, so it cuts none either), and then the algorithm updates both levels.
@@ -43,6 +44,7 @@ from algorithms.common.ppo import (
 )
 from algorithms.skills.config import SkillSelection
 from algorithms.skills.model import SkillModel, frozen_closed_loop_model
+from algorithms.skills.priors import NumpyInverse
 from algorithms.skills.vae import ClosedLoopDecoder
 
 # How a skill's transition ends its episode (the `end` column of the rollout).
@@ -194,15 +196,15 @@ class HierarchicalResidualPolicy:
     def __init__(
         self,
         hl_policy: GaussianPolicy,
-        skills: SkillModel,
+        prior_inverse: NumpyInverse,
+        horizon: int,
         low: LowLevel,
         weight: WeightFn,
         action_bounds: tuple[np.ndarray, np.ndarray] | None,
         device: torch.device,
     ) -> None:
-        self.hl_policy, self.skills, self.low = hl_policy, skills, low
-        self.weight, self.bounds, self.device = weight, action_bounds, device
-        self.horizon = skills.horizon
+        self.hl_policy, self.prior_inverse, self.horizon = hl_policy, prior_inverse, horizon
+        self.low, self.weight, self.bounds, self.device = low, weight, action_bounds, device
         self.z: np.ndarray | None = None
         self.t = 0
 
@@ -213,9 +215,8 @@ class HierarchicalResidualPolicy:
         s = np.asarray(obs, dtype=np.float32)
         if self.z is None or self.t % self.horizon == 0:
             with torch.no_grad():
-                x = torch.as_tensor(s, device=self.device).unsqueeze(0)
-                z = self.skills.prior_inverse(self.hl_policy.deterministic(x), x)
-            self.z = z[0].cpu().numpy()
+                n = self.hl_policy.deterministic(torch.as_tensor(s, device=self.device)[None])
+            self.z = self.prior_inverse(n[0].cpu().numpy(), s)
         self.t += 1
         action = self.low.decode(s, self.z)
         if self.low.residual_mean is not None:
@@ -249,6 +250,7 @@ class HierarchicalPPO(Algorithm):
         self.act_dim = int(np.prod(action_space.shape))
         self.n_z = self.skill_model.latent_dim
         self.horizon = self.skill_model.horizon
+        self.prior_inverse = self.skill_model.numpy_prior_inverse()  # frozen: built once
         self.bounds = (
             np.asarray(action_space.low, dtype=np.float32),
             np.asarray(action_space.high, dtype=np.float32),
@@ -341,10 +343,12 @@ class HierarchicalPPO(Algorithm):
     @torch.no_grad()
     def choose_skill(self, obs: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
         """(n, log π^h(n|s), z) for the state `obs`: n ~ π^h(·|s), z = prior.inverse(n, s)."""
-        s = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
-        n, log_prob = self.hl_policy.sample(s, self.generator)
-        z = self.skill_model.prior_inverse(n, s)
-        return n[0].cpu().numpy(), float(log_prob[0]), z[0].cpu().numpy()
+        s = np.asarray(obs, dtype=np.float32)
+        n, log_prob = self.hl_policy.sample(
+            torch.as_tensor(s, device=self.device)[None], self.generator
+        )
+        n_row = n[0].cpu().numpy()
+        return n_row, float(log_prob[0]), self.prior_inverse(n_row, s)
 
     def refresh_low_level(self) -> None:
         """Rebuild the numpy copies the low level acts with (after any weight change)."""
@@ -472,7 +476,8 @@ class HierarchicalPPO(Algorithm):
     def eval_policy(self) -> HierarchicalResidualPolicy:
         return HierarchicalResidualPolicy(
             copy.deepcopy(self.hl_policy).eval(),
-            self.skill_model,
+            self.prior_inverse,
+            self.horizon,
             self.low,  # a snapshot: updates build a new one
             self.eval_weight(),
             self.bounds if self.config.clip_actions else None,

@@ -7,6 +7,7 @@ What SPiRL, ReSkill and DSR use at run time; every method takes raw (unnormalise
     action = model.decode(obs, z)                   # closed loop: (B, obs), (B, n_z) -> (B, act)
     z = model.prior_sample(obs)                     # z ~ p(z | s)
     z = model.prior_inverse(n, obs)                 # ReSkill: the HL acts in the base space
+    inverse = model.numpy_prior_inverse()           # the same in numpy, for acting row by row
 
 Files of `save(folder)`: `skill_config.json` (the resolved `SkillConfig`) and `skill_model.pt`
 (weights, normalisation statistics, dimensions).
@@ -18,11 +19,12 @@ import json
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from torch import nn
 
 from algorithms.skills.config import SkillConfig
-from algorithms.skills.priors import SkillPrior, make_prior
+from algorithms.skills.priors import NumpyInverse, SkillPrior, make_prior
 from algorithms.skills.vae import SkillVAE
 
 CONFIG_FILE = "skill_config.json"
@@ -92,6 +94,18 @@ class SkillModel(nn.Module):
     def prior_inverse(self, n: torch.Tensor, obs: Any) -> torch.Tensor:
         """z for a base-space point n (B, n_z): ReSkill's high-level action -> skill."""
         return self.prior.inverse(n, self.normalize(obs))
+
+    def numpy_prior_inverse(self) -> NumpyInverse:
+        """`prior_inverse` as a numpy function of float32 rows (raw observations), for acting one
+        row at a time; a snapshot of the current weights."""
+        inverse = self.prior.numpy_inverse()
+        mean = self.obs_mean.detach().cpu().numpy().astype(np.float32)
+        std = self.obs_std.detach().cpu().numpy().astype(np.float32)
+
+        def numpy_inverse(n: np.ndarray, obs: np.ndarray) -> np.ndarray:
+            return inverse(np.asarray(n, dtype=np.float32), (obs - mean) / std)
+
+        return numpy_inverse
 
     def prior_forward(self, z: torch.Tensor, obs: Any) -> tuple[torch.Tensor, torch.Tensor]:
         """(n, log |det ∂n/∂z|): skill -> base space."""

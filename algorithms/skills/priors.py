@@ -6,7 +6,10 @@ segment's first state s, with one interface:
 - `forward(z, s) -> (n, log_det)`: the normalising direction, log_det = log |det ∂n/∂z|;
 - `inverse(n, s) -> z`: the sampling direction (ReSkill's high level acts in the base space:
   z = prior.inverse(n, s));
-- `log_prob(z, s) = log N(n; 0, I) + log_det` (change of variables), `sample(s)`.
+- `log_prob(z, s) = log N(n; 0, I) + log_det` (change of variables), `sample(s)`;
+- `numpy_inverse()`: a frozen numpy copy of `inverse` for one row at a time (ReSkill's and DSR's
+  high level maps a skill every H env steps, where torch's per-op overhead on a 512-wide flow
+  costs about 1 ms; see `algorithms.common.numpy_mlp`).
 
 For the Gaussian prior n = (z - μ(s)) / σ(s); `distribution(s)` gives (μ, log σ), and `net` is the
 MLP SPiRL initialises its high-level policy from (its output is [μ, log σ]).
@@ -15,14 +18,20 @@ MLP SPiRL initialises its high-level policy from (its output is [μ, log σ]).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
+import numpy as np
 import torch
 from torch import nn
 
+from algorithms.common.numpy_mlp import NumpyMLP
 from algorithms.skills.config import SkillConfig
 from algorithms.skills.vae import make_mlp
 
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
+
+NumpyInverse = Callable[[np.ndarray, np.ndarray], np.ndarray]
+"""z = inverse(n, s) on float32 numpy rows (1-d, or 2-d batches)."""
 
 
 def standard_normal_log_prob(n: torch.Tensor) -> torch.Tensor:
@@ -39,6 +48,10 @@ class SkillPrior(nn.Module):
         raise NotImplementedError
 
     def inverse(self, n: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def numpy_inverse(self) -> NumpyInverse:
+        """`inverse` as a numpy function of the current weights (a snapshot)."""
         raise NotImplementedError
 
     def log_prob(self, z: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
@@ -81,6 +94,15 @@ class GaussianMLPPrior(SkillPrior):
         mean, log_std = self.distribution(s)
         return mean + log_std.exp() * n
 
+    def numpy_inverse(self) -> NumpyInverse:
+        net, d = NumpyMLP.from_torch(self.net), self.latent_dim
+
+        def inverse(n: np.ndarray, s: np.ndarray) -> np.ndarray:
+            out = net(s)
+            return out[..., :d] + np.exp(np.clip(out[..., d:], -10.0, 2.0)) * n
+
+        return inverse
+
 
 class AffineCoupling(nn.Module):
     """One Real-NVP coupling: the entries where `mask` is 1 pass through and, with s, condition an
@@ -110,6 +132,19 @@ class AffineCoupling(nn.Module):
         log_s, t = self._params(n * self.mask, s)  # masked entries are equal in n and z
         return (n - t) * torch.exp(-log_s)
 
+    def numpy_inverse(self) -> NumpyInverse:
+        """`inverse` in numpy (as `_params`: the free entries' log-scale and shift)."""
+        net = NumpyMLP.from_torch(self.net)
+        mask = self.mask.cpu().numpy().astype(np.float32)
+        free, d = 1.0 - mask, len(mask)
+
+        def inverse(n: np.ndarray, s: np.ndarray) -> np.ndarray:
+            out = net(np.concatenate([n * mask, s], axis=-1))
+            log_s = 3.0 * np.tanh(out[..., :d] / 3.0) * free
+            return (n - out[..., d:] * free) * np.exp(-log_s)
+
+        return inverse
+
 
 class ConditionalRealNVP(SkillPrior):
     """ReSkill's skill prior: `flow_couplings` affine couplings with alternating masks, each
@@ -138,6 +173,19 @@ class ConditionalRealNVP(SkillPrior):
             assert isinstance(coupling, AffineCoupling)
             n = coupling.inverse(n, s)
         return n
+
+    def numpy_inverse(self) -> NumpyInverse:
+        steps = []
+        for coupling in reversed(self.couplings):
+            assert isinstance(coupling, AffineCoupling)
+            steps.append(coupling.numpy_inverse())
+
+        def inverse(n: np.ndarray, s: np.ndarray) -> np.ndarray:
+            for step in steps:
+                n = step(n, s)
+            return n
+
+        return inverse
 
 
 def make_prior(obs_dim: int, cfg: SkillConfig) -> SkillPrior:
