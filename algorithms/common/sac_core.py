@@ -31,6 +31,10 @@ many env steps per second as Stable-Baselines3's SAC on one CPU thread
 (`benchmarks/bench_sac_throughput.py`): both spend most of their time in the same large matmuls
 (16 per update here, 18 in SB3, which also computes the critics' weight gradients in the actor
 loss) and in the per-op dispatch overhead of eager PyTorch (~250 ops per update here).
+A hand-written forward and backward without autograd (the same 16 matmuls, ~60 ops) measured only
+about 10% faster: the non-matmul half of an update is mostly memory traffic of the [2, 256, 256]
+activations (ReLU masks, bias sums, copies) and the three Adam steps, not autograd. It was not
+adopted, since it would mean writing every network's backward by hand.
 """
 
 from __future__ import annotations
