@@ -21,11 +21,16 @@ from benchmark.skills_cli import parse_overrides  # noqa: E402
 
 
 def add_common_arguments(
-    parser: argparse.ArgumentParser, *, epochs_help: str, budget: int, budget_help: str
+    parser: argparse.ArgumentParser,
+    *,
+    epochs_help: str,
+    budget: int,
+    budget_help: str,
+    episodes: int = 4000,
 ) -> None:
     """The options of every learning check: skill data and epochs, budget, evaluation, seed, the
     pass margin and the work folders (the evaluation interval is added by each script)."""
-    parser.add_argument("--episodes", type=int, default=4000, help="demonstration episodes")
+    parser.add_argument("--episodes", type=int, default=episodes, help="demonstration episodes")
     parser.add_argument("--epochs", type=int, default=200, help=epochs_help)
     parser.add_argument("--budget", type=int, default=budget, help=budget_help)
     parser.add_argument("--eval-episodes", type=int, default=10)

@@ -1,15 +1,20 @@
 """Learning check of the on-policy hierarchical family: do DSR's and ReSkill's evaluation returns
 rise above their first evaluation on reskill/slippery_push and reskill/table_cleanup?
 
-Runs the (algorithm × task) cells through the normal harness (`python -m benchmark run`) with a
-reduced skill stage (ReSkill's skill model, 200 epochs of one window per episode, on 4,000
-demonstration episodes instead of 40,000) and a budget sized for under 30 minutes per run on one
-of two cores, then prints each run's evaluation curve and passes a run if the mean return of its
-last three evaluations beats its step-0 return by `--margin`.
+Runs the (algorithm × task) cells through the normal harness (`python -m benchmark run`) with
+ReSkill's skill model at the reference scale (40,000 block episodes, 200 epochs of one window per
+episode; built once into the artifact store, ~20 min of data collection and ~1 h of training on
+2 cores, and reused after) and a budget that fits under 30 minutes per run on one of two cores
+(~12 min each here), then prints each run's evaluation curve and passes a run if the mean return
+of its last three evaluations beats its step-0 return by `--margin`. With 4,000 episodes
+(`--episodes 4000`) every run failed; see the README's "Known gaps" for the measured curves.
 
-    python scripts/hierarchical_learning_check.py                 # the check (~1 h on 2 cores)
+    python scripts/hierarchical_learning_check.py                 # the check (4 runs, 2 at a time)
     python scripts/hierarchical_learning_check.py --budget 2000 --episodes 12 --epochs 1 \\
         --hl-steps 20 --eval-interval 1000 --margin -1            # a smoke test of the script
+    # reuse the model scripts/skills_block_check.py --episodes 40000 built (same artifact root):
+    python scripts/hierarchical_learning_check.py --skill-set validation_segments=2000 \\
+        --artifacts artifacts
 """
 
 from __future__ import annotations
@@ -23,7 +28,11 @@ from _learning_check import add_common_arguments, run_and_judge, skill_overrides
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_common_arguments(
-        parser, epochs_help="skill-model epochs", budget=400_000, budget_help="env steps per run"
+        parser,
+        epochs_help="skill-model epochs",
+        budget=400_000,
+        budget_help="env steps per run",
+        episodes=40_000,
     )
     parser.add_argument("--algorithms", nargs="+", default=["dsr", "reskill"])
     parser.add_argument(
