@@ -30,6 +30,9 @@ from algorithms.skills.vae import make_mlp
 
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 
+_LOG_STD_BOUNDS = (-10.0, 2.0)
+"""The Gaussian prior's log σ is clamped to this range."""
+
 NumpyInverse = Callable[[np.ndarray, np.ndarray], np.ndarray]
 """z = inverse(n, s) on float32 numpy rows (1-d, or 2-d batches)."""
 
@@ -84,7 +87,7 @@ class GaussianMLPPrior(SkillPrior):
     def distribution(self, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(μ, log σ) of p(z | s)."""
         mean, log_std = self.net(s).chunk(2, dim=-1)
-        return mean, log_std.clamp(-10.0, 2.0)
+        return mean, log_std.clamp(*_LOG_STD_BOUNDS)
 
     def forward(self, z: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         mean, log_std = self.distribution(s)
@@ -99,7 +102,7 @@ class GaussianMLPPrior(SkillPrior):
 
         def inverse(n: np.ndarray, s: np.ndarray) -> np.ndarray:
             out = net(s)
-            return out[..., :d] + np.exp(np.clip(out[..., d:], -10.0, 2.0)) * n
+            return out[..., :d] + np.exp(np.clip(out[..., d:], *_LOG_STD_BOUNDS)) * n
 
         return inverse
 
