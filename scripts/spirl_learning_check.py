@@ -1,14 +1,16 @@
 """SPiRL learning check: does SPiRL improve on the block family's data-collection task?
 
 Runs `spirl` on reskill/place_multigoal through the normal harness (`python -m benchmark run`) with
-a reduced skill stage and budget, sized for about 30 minutes on 2 CPU cores (measured pieces: an
-env step ~0.8 ms, a decoder call ~0.1 ms, a high-level update at batch 256 ~12 ms, so ~2 ms per env
-step at one update per H = 10 steps; an estimate: the skill stage is not timed), then prints the
+SPiRL's skill model at the reference scale (40,000 block episodes, 200 epochs of one window per
+episode; built once into the artifact store: ~20 min of data collection and ~14 min of training
+on 2 cores, reused after) and a budget of 150k env steps (~7 min here), then prints the
 evaluation curve and passes if the mean return of the last three evaluations beats step 0's by
-`--margin`.
+`--margin`. With 4,000 episodes (`--episodes 4000`) the check failed; see the README.
 
-    python scripts/spirl_learning_check.py          # the check: an estimated ~30 min on 2 cores
+    python scripts/spirl_learning_check.py          # the check
     python scripts/spirl_learning_check.py --episodes 12 --epochs 1 --budget 300 --margin -1
+    # reuse the model scripts/skills_block_check.py --preset spirl --episodes 40000 built:
+    python scripts/spirl_learning_check.py --skill-set validation_segments=2000 --artifacts DIR
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         parser,
         epochs_help="skill-model epochs (SPiRL: 200)",
         budget=150_000,
+        episodes=40_000,
         budget_help="env steps of SPiRL",
     )
     parser.add_argument("--eval-interval", type=int, default=10_000)
