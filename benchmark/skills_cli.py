@@ -61,13 +61,14 @@ def add_skills_command(subparsers: Any) -> argparse.ArgumentParser:
     return parser
 
 
-def parse_overrides(items: list[str]) -> dict[str, Any]:
-    """`KEY=VALUE` strings (VALUE read as YAML) as a dict; ValueError on a malformed item."""
+def parse_overrides(items: list[str], flag: str = "--set") -> dict[str, Any]:
+    """`KEY=VALUE` strings (VALUE read as YAML) as a dict; ValueError naming `flag` on a
+    malformed item."""
     out: dict[str, Any] = {}
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
-            raise ValueError(f"--set {item!r}: expected KEY=VALUE")
+            raise ValueError(f"{flag} {item!r}: expected KEY=VALUE")
         out[key.strip()] = yaml.safe_load(value)
     return out
 

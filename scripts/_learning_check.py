@@ -51,8 +51,13 @@ def add_common_arguments(
 
 def skill_overrides(args: argparse.Namespace, **overrides: Any) -> dict[str, Any]:
     """The skill-config overrides of a learning check: `overrides` (the script's own), then
-    every `--skill-set` (validated later, with the suite)."""
-    return {**overrides, **parse_overrides(args.skill_set)}
+    every `--skill-set` (its values are validated later, with the suite; a malformed item exits
+    with code 2 and says which)."""
+    try:
+        return {**overrides, **parse_overrides(args.skill_set, flag="--skill-set")}
+    except ValueError as error:
+        print(error, file=sys.stderr)
+        raise SystemExit(2) from None
 
 
 def work_folders(args: argparse.Namespace, prefix: str) -> tuple[Path, Path]:

@@ -51,7 +51,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    workdir, artifacts = work_folders(args, "hierarchical_check_")
     skills = {
         "preset": "reskill",
         "overrides": skill_overrides(
@@ -67,6 +66,8 @@ def main(argv: list[str] | None = None) -> int:
         "budget": args.budget,
         "eval": {"interval": args.eval_interval, "episodes": args.eval_episodes},
     }
+    # Folders only once the options are known to be good: a bad one writes nothing.
+    workdir, artifacts = work_folders(args, "hierarchical_check_")
     return run_and_judge(suite, workdir, artifacts, args.margin, args.workers)
 
 

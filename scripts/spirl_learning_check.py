@@ -36,7 +36,6 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
-    workdir, artifacts = work_folders(args, "spirl_check_")
     suite = {
         "name": "spirl-learning-check",
         "tasks": ["reskill/place_multigoal"],
@@ -55,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
         "budget": args.budget,
         "eval": {"interval": args.eval_interval, "episodes": args.eval_episodes},
     }
+    # Folders only once the options are known to be good: a bad one writes nothing.
+    workdir, artifacts = work_folders(args, "spirl_check_")
     return run_and_judge(suite, workdir, artifacts, args.margin)
 
 
