@@ -28,6 +28,14 @@ c ∈ [0.2, 0.6].
    far below c, and w would be 1 everywhere from the start).
 5. w = 1 / (1 + exp(−k·(e − c))), k < 0 (falls from 1 to 0 as e grows), computed per step with
    the predictor of the moment, during training and at evaluation alike.
+6. `rnd_error_scale`: the paper sets (c, k) "using a small number of online experiences" (the
+   authors' reply in the seed; their appendix D.4, which we do not have). With the raw error
+   (`fixed`), our predictor learns the pairs it has seen within an epoch or two, every error
+   falls far below c and w ≈ 1 everywhere, i.e. DirectRefinement (measured: README, "Known
+   gaps"). `epoch_mean` (the default) calibrates online instead: e is divided by the predictor's
+   mean error on the latest epoch's pairs (after its update on them; 1 before the first update),
+   so c is a fixed fraction of the error of the moment and only the better-known pairs of the
+   moment are refined (on SlipperyPush about 10-15% of the steps' weight).
 
 The ablations are configurations of this class, registered by preset (not copies):
 `direct_refinement` (refinement "direct": w ≡ 1, no RND) and `no_refinement` (refinement "none":
@@ -68,6 +76,9 @@ class DSRConfig(HierarchicalPPOConfig):
     rnd_target_scale: PositiveFloat = 10.0
     """Multiplier of the target's outputs (ours): an untrained predictor's error on standard-normal
     inputs is then 0.9 to 1.7 (seeds 0-4), above c, so new pairs start unrefined (with 1: 0.02)."""
+    rnd_error_scale: Literal["fixed", "epoch_mean"] = "epoch_mean"
+    """epoch_mean: w from the RND error divided by the predictor's mean error on the latest
+    epoch's pairs after its update; fixed: from the raw error (ours: see the docstring, point 6)."""
     rnd_lr: PositiveFloat = 1e-3
     """Adam learning rate of the RND predictor (ours)."""
     rnd_epochs: PositiveInt = 1
@@ -122,6 +133,8 @@ class DSR(HierarchicalPPO):
         if rnd is None:
             return 1.0
         error = rnd.error(self.rnd_input(s, z))
+        if self.config.rnd_error_scale == "epoch_mean":
+            error /= rnd.error_scale
         return float(refinement_weight(error, self.config.rnd_c, self.config.rnd_k))
 
     def rnd_input(self, s: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -156,13 +169,12 @@ class DSR(HierarchicalPPO):
             assert isinstance(rnd, RND)
             s = data["residual_input"][:, : self.obs_dim]
             z = np.repeat(data["z"], data["length"], axis=0)  # the skill of every step
+            pairs = self.tensor(self.rnd_input(s, z))
             info["rnd_error"] = rnd.fit(
-                self.tensor(self.rnd_input(s, z)),
-                self.optimizers["rnd"],
-                cfg.rnd_epochs,
-                cfg.rnd_batch_size,
-                self.rng,
+                pairs, self.optimizers["rnd"], cfg.rnd_epochs, cfg.rnd_batch_size, self.rng
             )
+            if cfg.rnd_error_scale == "epoch_mean":
+                info["rnd_error_scale"] = rnd.calibrate(pairs)
         info["ta_return_mean"] = float(returns.mean())
         ctx.log(info)
 

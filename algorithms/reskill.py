@@ -13,8 +13,12 @@ Facts from `shared/reference/algorithms.md`, "ReSkill" (krishanrana/reskill
   starting at 0; we take the count at the skill's start, which is the same value except for the
   run's first skill: σ(−kC) ≈ 1.5e-8 rather than 0). At test time the weight is 1.
 - Both levels are updated at each epoch's end, the high level first, from the same rollout.
-- C and k are per task; ReSkill's 15 workers each count their own env steps, our single
-  process counts the run's.
+- C and k are per task, on the env steps of one of ReSkill's 15 MPI workers: each worker
+  gates on its own count, while its epoch (3000 high-level steps) is the sum over all 15. Our
+  single process sees every env step, so the gate reads step / `gate_workers` (15): the gate then
+  opens after the same number of epochs and the same experience as in ReSkill's runs (C = 18000
+  per worker is 270,000 env steps in all, 9 epochs of 30,000). With `gate_workers: 1` the gate
+  would open after 18,000 env steps, before the first epoch ends.
 
 The core (`algorithms.common.hierarchical`) does the acting and the rollout; GAE and the PPO
 updates are `algorithms.common.ppo`.
@@ -29,7 +33,7 @@ import numpy as np
 import torch
 from pydantic import Field
 
-from algorithms.base import TrainContext
+from algorithms.base import PositiveInt, TrainContext
 from algorithms.common.hierarchical import HierarchicalPPO, HierarchicalPPOConfig, WeightFn
 from algorithms.common.ppo import ValueFunction, gae_over_episodes, normalize, value_update
 from algorithms.registry import register_algorithm
@@ -42,11 +46,14 @@ class ReSkillConfig(HierarchicalPPOConfig):
     """C, the env step at which the residual gate is ½ (ReSkill: 18000; PyramidStack 45000)."""
     gate_k: Annotated[float, Field(gt=0)] = 1e-3
     """k, the gate's steepness per env step (ReSkill: 1e-3; PyramidStack 1.25e-4)."""
+    gate_workers: PositiveInt = 15
+    """ReSkill's MPI workers: C and k count one worker's env steps, so the gate reads our run's
+    env-step count divided by this (ReSkill: 15 workers; 1: C and k on the run's own count)."""
     test_weight: Annotated[float, Field(ge=0, le=1)] = 1.0
     """The residual weight of the evaluation policy (ReSkill: 1)."""
 
 
-def residual_gate(step: int, c: float, k: float) -> float:
+def residual_gate(step: float, c: float, k: float) -> float:
     """ReSkill's logistic gate 1 / (1 + exp(−k·(step − C))), computed without overflow."""
     x = -k * (step - c)
     if x >= 0:
@@ -76,7 +83,8 @@ class ReSkill(HierarchicalPPO):
         )
 
     def residual_weight(self, s: np.ndarray, z: np.ndarray, skill_start: int) -> float:
-        return residual_gate(skill_start, self.config.gate_c, self.config.gate_k)
+        cfg = self.config
+        return residual_gate(skill_start / cfg.gate_workers, cfg.gate_c, cfg.gate_k)
 
     def eval_weight(self) -> WeightFn:
         weight = self.config.test_weight

@@ -63,6 +63,7 @@ CURVE_COLUMNS = (
     "val_kl",
     "val_prior_nll",
     "prior_lr",
+    "lr",
 )
 
 
@@ -262,6 +263,13 @@ def train_skill_model(
         raise ValueError(f"{dataset_dir}: fewer than 2 training episodes of {config.horizon} steps")
     batch = min(config.batch_size, windows_per_epoch)
     n_batches = windows_per_epoch // batch
+    total = config.epochs * n_batches
+    vae_schedule = torch.optim.lr_scheduler.LambdaLR(
+        opt_vae,
+        (lambda i: 0.5 * (1.0 + math.cos(math.pi * min(i, total) / total)))
+        if config.lr_schedule == "cosine"
+        else (lambda i: 1.0),
+    )
     epoch, iteration, rows = 0, 0, []
 
     checkpoint = _Checkpoint(Path(resume_dir) / "checkpoint.pt") if resume_dir else None
@@ -271,6 +279,8 @@ def train_skill_model(
         opt_vae.load_state_dict(saved["opt_vae"])
         opt_prior.load_state_dict(saved["opt_prior"])
         schedule.load_state_dict(saved["schedule"])
+        if "vae_schedule" in saved:  # checkpoints from before the schedule existed: constant
+            vae_schedule.load_state_dict(saved["vae_schedule"])
         generator.set_state(saved["generator"])
         epoch, iteration, rows = saved["epoch"], saved["iteration"], saved["rows"]
 
@@ -307,6 +317,7 @@ def train_skill_model(
                 (vae_loss.total + prior_nll).backward()  # disjoint parameters: one backward
                 opt_vae.step()
                 opt_prior.step()
+                vae_schedule.step()
                 iteration += 1
                 if iteration % config.prior_lr_decay_every == 0:
                     schedule.step()
@@ -332,6 +343,7 @@ def train_skill_model(
                     "val_kl": val["kl"],
                     "val_prior_nll": val["prior_nll"],
                     "prior_lr": schedule.get_last_lr()[0],
+                    "lr": vae_schedule.get_last_lr()[0],
                 }
             )
             bar.set_postfix(
@@ -346,6 +358,7 @@ def train_skill_model(
                         "opt_vae": opt_vae.state_dict(),
                         "opt_prior": opt_prior.state_dict(),
                         "schedule": schedule.state_dict(),
+                        "vae_schedule": vae_schedule.state_dict(),
                         "generator": generator.get_state(),
                         "epoch": epoch,
                         "iteration": iteration,
@@ -417,13 +430,23 @@ def plot_curves(path: Path, rows: Sequence[Mapping[str, float]]) -> None:
 
 
 # ---- the stage -------------------------------------------------------------------------------
+KEY_OMITTED_AT_DEFAULT = {"lr_schedule": "constant"}
+"""Config fields added after skill artifacts had been built: at these values they change nothing
+the training did before they existed, so the key leaves them out and those artifacts keep their
+content address."""
+
+
 def skill_key(dataset_dir: Path | str, config: SkillConfig) -> dict[str, Any]:
     """Everything that determines a skill artifact (its content address)."""
+    fields = config.model_dump(mode="json")
+    for name, value in KEY_OMITTED_AT_DEFAULT.items():
+        if fields.get(name) == value:
+            del fields[name]
     return {
         "kind": "skill-model",
         "format_version": SKILLS_FORMAT_VERSION,
         "dataset": Path(dataset_dir).name,
-        "config": config.model_dump(mode="json"),
+        "config": fields,
     }
 
 

@@ -68,6 +68,16 @@ class _Training:
             skills=skills,
         )
         self.ctx = RunContext.standalone(env, seed=0, budget=0)
+        # Time the epoch-end update apart from acting, to report what each costs.
+        self.update_seconds = 0.0
+        update = self.algo.update
+
+        def timed_update(ctx: Any) -> None:
+            start = time.perf_counter()
+            update(ctx)
+            self.update_seconds += time.perf_counter() - start
+
+        self.algo.update = timed_update  # type: ignore[method-assign]
 
     def run(self, steps: int) -> float:
         self.ctx.env.budget += steps
@@ -94,12 +104,27 @@ def test_training_throughput_vs_env_rate(benchmark: Any, name: str) -> None:
     env_rate = CHUNK * CHUNKS / sum(env_times)
     train_rate = CHUNK * CHUNKS / sum(train_times)
     ratio = train_rate / env_rate
+    # Per env step: the env, the update, and the rest of training (acting: networks, sampling,
+    # bookkeeping); the ratio could reach at most `ceiling` if acting cost nothing beyond the env.
+    steps = CHUNK * CHUNKS
+    env_ms, update_ms = 1e3 * sum(env_times) / steps, 1e3 * training.update_seconds / steps
+    acting_ms = 1e3 * sum(train_times) / steps - env_ms - update_ms
+    ceiling = env_ms / (env_ms + update_ms)
     benchmark.extra_info.update(
-        {"env_steps_per_s": env_rate, "train_steps_per_s": train_rate, "ratio": ratio}
+        {
+            "env_steps_per_s": env_rate,
+            "train_steps_per_s": train_rate,
+            "ratio": ratio,
+            "update_ms_per_step": update_ms,
+            "acting_overhead_ms_per_step": acting_ms,
+            "ceiling_with_free_acting": ceiling,
+        }
     )
     print(
         f"\n{name} on {TASK}: training {train_rate:.0f} env steps/s, env alone {env_rate:.0f}, "
-        f"ratio {ratio:.3f} (target >= {TARGET_RATIO}); per chunk: train "
-        f"{[round(t, 1) for t in train_times]} s, env {[round(t, 1) for t in env_times]} s"
+        f"ratio {ratio:.3f} (target >= {TARGET_RATIO}); per env step: env {env_ms:.3f} ms, "
+        f"update {update_ms:.3f} ms, acting beyond the env {acting_ms:.3f} ms (ceiling with free "
+        f"acting {ceiling:.3f}); per chunk: train {[round(t, 1) for t in train_times]} s, "
+        f"env {[round(t, 1) for t in env_times]} s"
     )
     assert ratio >= TARGET_RATIO

@@ -11,10 +11,12 @@
    start state (the reset seed the collector drew for it): for k = 0, 1, ..., the demonstration's
    H-step window starting at k·H (the last window is the final H steps) is encoded to its
    posterior mean z, and the closed-loop decoder acts for H steps from the env's actual states.
-   A replay succeeds if `info["success"]` holds at any step. The demonstrations' own actions are
-   replayed too, as a check that the env reproduces them, and so are the decoded actions computed
-   on the demonstration's own states (teacher forcing) executed open loop: the gap between that
-   and the closed-loop rate is what feeding the decoder its own states costs.
+   A replay succeeds if `info["success"]` holds at any step. The demonstrations stop where their
+   controller reported success, so their windows often end before the env's 50-step limit; a
+   second count lets the last skill go on to that limit ("last skill held"). The demonstrations'
+   own actions are replayed too, as a check that the env reproduces them, and so are the decoded
+   actions computed on the demonstration's own states (teacher forcing) executed open loop: the
+   gap between that and the closed-loop rate is what feeding the decoder its own states costs.
 
 Prints a JSON report (and writes it with --out).
 """
@@ -56,19 +58,21 @@ def encode_windows(
     return starts, segments, z
 
 
-def replay(model: SkillModel, env: Any, obs0: np.ndarray, z: torch.Tensor) -> bool:
+def replay(
+    model: SkillModel, env: Any, obs0: np.ndarray, z: torch.Tensor, hold_last: bool = False
+) -> bool:
     """Whether the skills z (one per window) decoded closed loop succeed; the env is reset
-    already (obs0 is the reset observation)."""
-    obs, success, steps = obs0, False, 0
-    for k in range(len(z)):
-        for _ in range(model.horizon):
-            if steps >= env.horizon:
-                break
-            with torch.no_grad():
-                action = model.decode(torch.as_tensor(obs)[None], z[k : k + 1])[0].numpy()
-            obs, _, _, _, info = env.step(action)
-            success |= bool(info["success"])
-            steps += 1
+    already (obs0 is the reset observation). The skills run H steps each; with `hold_last` the
+    last one then goes on until the env's time limit (the demonstration stopped where its
+    controller reported success, so its windows can end well before the limit)."""
+    obs, success = obs0, False
+    steps = env.horizon if hold_last else min(len(z) * model.horizon, env.horizon)
+    for t in range(steps):
+        k = min(t // model.horizon, len(z) - 1)
+        with torch.no_grad():
+            action = model.decode(torch.as_tensor(obs)[None], z[k : k + 1])[0].numpy()
+        obs, _, _, _, info = env.step(action)
+        success |= bool(info["success"])
     return success
 
 
@@ -129,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     demos = reskill_collect.load(demos_dir)
     env = TASK_CLASSES[DATA_TASKS[FAMILY]]()
-    decoded_ok = recorded_ok = open_loop_ok = tried = 0
+    decoded_ok = held_ok = recorded_ok = open_loop_ok = tried = 0
     for (start, end), (index, _, ok) in zip(
         demos["episode_bounds"], demos["episode_info"], strict=True
     ):
@@ -142,10 +146,13 @@ def main(argv: list[str] | None = None) -> int:
             raise RuntimeError(f"demo {index}: the reset does not reproduce its start state")
         starts, segments, z = encode_windows(model, states, actions)
         decoded = replay(model, env, obs0, z)
+        obs0, _ = env.reset(seed=env_seed)
+        held = replay(model, env, obs0, z, hold_last=True)
         recorded = execute(env, env_seed, actions)
         forced = teacher_forced(model, starts, segments, z, len(actions))
         open_loop = execute(env, env_seed, forced)
         decoded_ok += decoded
+        held_ok += held
         recorded_ok += recorded
         open_loop_ok += open_loop
         tried += 1
@@ -178,6 +185,8 @@ def main(argv: list[str] | None = None) -> int:
             "successful_noise_free_demos": tried,
             "decoded_skill_successes": decoded_ok,
             "decoded_success_rate": decoded_ok / max(tried, 1),
+            "decoded_last_skill_held_successes": held_ok,
+            "decoded_last_skill_held_rate": held_ok / max(tried, 1),
             "recorded_action_successes": recorded_ok,
             "teacher_forced_open_loop_successes": open_loop_ok,
         },
@@ -186,11 +195,9 @@ def main(argv: list[str] | None = None) -> int:
     print(text)
     if args.out is not None:
         args.out.write_text(text + "\n")
-    target = report["replay"]["decoded_success_rate"] >= 0.7
-    print(
-        f"replay success {decoded_ok}/{tried}: target 70% {'met' if target else 'NOT met'}",
-        file=sys.stderr,
-    )
+    for name, count in (("replay", decoded_ok), ("replay, last skill held", held_ok)):
+        met = count >= 0.7 * tried
+        print(f"{name}: {count}/{tried}, target 70% {'met' if met else 'NOT met'}", file=sys.stderr)
     return 0
 
 

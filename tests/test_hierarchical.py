@@ -217,6 +217,38 @@ def test_dsr_weights_come_from_the_rnd_error():
     assert algo.rollout.steps["weight"] == pytest.approx(expected)
 
 
+def test_rnd_calibrate_sets_the_mean_error_and_the_numpy_copy_keeps_it():
+    torch.manual_seed(0)
+    rnd = RND(5, (32, 32), 8, target_scale=10.0)
+    x = torch.randn(256, 5)
+    scale = rnd.calibrate(x)
+    assert scale == pytest.approx(float(rnd.error(x).mean()))
+    assert float(rnd.error_scale) == pytest.approx(scale) and scale != 1.0
+    assert NumpyRND(rnd).error_scale == pytest.approx(scale)
+    assert "error_scale" in rnd.state_dict()  # checkpointed with the networks
+
+
+def test_dsr_epoch_mean_scale_divides_the_error_by_the_last_epochs_mean():
+    # A gentle mapping (k = −1), so that the weights are not all saturated at 0 or 1.
+    algo = make("dsr", rnd_error_scale="epoch_mean", rnd_k=-1.0, hl_steps_per_epoch=6)
+    train_on_toy(algo, 150)  # three epochs of 6 skills (60 env steps), and part of a fourth
+    assert isinstance(algo, DSR) and algo.epochs_done >= 2 and algo.rnd_copy is not None
+    rnd = algo.modules["rnd"]
+    assert isinstance(rnd, RND)
+    scale = float(rnd.error_scale)
+    assert scale != 1.0 and algo.rnd_copy.error_scale == pytest.approx(scale)
+    x = np.stack(algo.rollout.steps["residual_input"])  # this epoch's steps, acted with that scale
+    s, z = x[:, :OBS_DIM], x[:, OBS_DIM : OBS_DIM + algo.n_z]
+    errors = [
+        algo.rnd_copy.error(np.concatenate([algo.low.normalize(a), b]))
+        for a, b in zip(s, z, strict=True)
+    ]
+    expected = [refinement_weight(e / scale, 0.4, -1.0) for e in errors]
+    assert algo.rollout.steps["weight"] == pytest.approx(expected)
+    raw = [refinement_weight(e, 0.4, -1.0) for e in errors]
+    assert raw != pytest.approx(expected)  # the scale changed the weights
+
+
 def test_direct_refinement_weight_is_one_and_no_refinement_keeps_the_decoded_action():
     direct = make("direct_refinement", hl_steps_per_epoch=1000)
     train_on_toy(direct, 45)
@@ -257,8 +289,10 @@ def test_reskill_gate_follows_its_schedule():
     steps = np.arange(0, 40_000, 500)
     assert np.all(np.diff([residual_gate(int(t), c, k) for t in steps]) >= 0)
 
-    # In training, every step of a skill uses the gate at the env-step count of the skill's start.
-    algo = make("reskill", gate_c=40.0, gate_k=0.05, hl_steps_per_epoch=1000)
+    # In training, every step of a skill uses the gate at the env-step count of the skill's start,
+    # divided by ReSkill's worker count (C and k count one worker's steps): with 2 workers and
+    # C = 20 per worker the gate is ½ at the run's 40th env step.
+    algo = make("reskill", gate_c=20.0, gate_k=0.1, gate_workers=2, hl_steps_per_epoch=1000)
     train_on_toy(algo, 150)
     skills, weights = algo.rollout.skills, algo.rollout.steps["weight"]
     # The toy env's episodes start at known global steps; skills start every H steps within them.
@@ -268,7 +302,7 @@ def test_reskill_gate_follows_its_schedule():
         starts.append(env_steps)
         env_steps += length
     expected = [
-        residual_gate(start, 40.0, 0.05)
+        residual_gate(start / 2, 20.0, 0.1)
         for start, length in zip(starts, skills["length"], strict=True)
         for _ in range(length)
     ]
@@ -362,6 +396,7 @@ def test_registry_entries_defaults_and_presets():
     assert (config.gate_c, config.gate_k, config.hl_steps_per_epoch) == (45_000, 1.25e-4, 2000)
     config = reskill.make_config({}, "reskill/slippery_push")
     assert (config.gate_c, config.gate_k, config.hl_steps_per_epoch) == (18_000, 1e-3, 3000)
+    assert config.gate_workers == 15  # ReSkill's MPI workers: C counts one worker's steps
     assert (config.clip_ratio, config.pi_lr, config.vf_lr, config.lam) == (0.3, 1e-4, 1e-3, 0.97)
     assert (config.hl_target_kl, config.residual_target_kl) == (0.3, 0.9)
     assert config.skills.resolve().prior == "flow"
@@ -406,11 +441,16 @@ def hierarchical_suite(algorithms: list[str], tasks: list[str], budget: int, int
     }
 
 
-@pytest.mark.parametrize("name", ["reskill", "dsr"])
-def test_checkpoint_resume_gives_the_same_evaluation_rows(name, write_suite, tmp_path, artifacts):
-    suite = load_suite(
-        write_suite(hierarchical_suite([name], ["reskill/place_multigoal"], 400, 100))
-    )
+@pytest.mark.parametrize(
+    ("name", "changes"),
+    [("reskill", {}), ("dsr", {}), ("dsr", {"rnd_error_scale": "fixed"})],
+)
+def test_checkpoint_resume_gives_the_same_evaluation_rows(
+    name, changes, write_suite, tmp_path, artifacts
+):
+    raw = hierarchical_suite([name], ["reskill/place_multigoal"], 400, 100)
+    raw["algorithms"][name] = {**TINY, **changes}
+    suite = load_suite(write_suite(raw))
     [cell] = expand(suite)
     options = RunOptions(artifacts=artifacts)
     full = run_cell(cell.resolved, tmp_path / "full" / cell.folder_name, options=options)

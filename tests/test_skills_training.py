@@ -130,3 +130,32 @@ def test_other_presets_train(preset: str, tmp_path: Path) -> None:
             model.decode(torch.zeros(3, 8), z)
     else:
         assert model.decode(torch.zeros(3, 8), z).shape == (3, 4)
+
+
+def test_cosine_schedule_takes_the_vae_lr_to_zero_and_constant_keeps_it(tmp_path: Path) -> None:
+    from benchmark.skills import train_skill_model
+
+    write_synthetic_dataset(tmp_path / "data", episodes=60)
+    lrs = {}
+    for schedule in ("constant", "cosine"):
+        config = resolve_skill_config(
+            "reskill",
+            {"epochs": 4, "batch_size": 16, "flow_hidden": 32, "lr_schedule": schedule},
+        )
+        train_skill_model(
+            tmp_path / "data", config, tmp_path / schedule, progress=False, plot=False
+        )
+        lrs[schedule] = [row["lr"] for row in read_curves(tmp_path / schedule / "curves.csv")]
+    assert lrs["constant"] == [1e-4] * 4
+    cosine = lrs["cosine"]  # after epochs 1..4 of 4: 1e-4 · ½(1 + cos(π·e/4))
+    assert cosine == pytest.approx([1e-4 * 0.5 * (1 + np.cos(np.pi * e / 4)) for e in (1, 2, 3, 4)])
+    assert cosine[-1] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_skill_key_leaves_out_later_fields_at_their_default(tmp_path: Path) -> None:
+    from benchmark.skills import skill_key
+
+    plain = skill_key(tmp_path, resolve_skill_config("reskill"))
+    assert "lr_schedule" not in plain["config"]  # artifacts built before it keep their address
+    cosine = skill_key(tmp_path, resolve_skill_config("reskill", {"lr_schedule": "cosine"}))
+    assert cosine["config"]["lr_schedule"] == "cosine" and cosine != plain

@@ -21,6 +21,8 @@ class RND(nn.Module):
     """Target and predictor MLPs (ReLU) of the same shape; only the predictor learns. The
     target's output layer is multiplied by `target_scale`, which sets the scale of the errors."""
 
+    error_scale: torch.Tensor
+
     def __init__(
         self, in_dim: int, hidden_sizes: Sequence[int], out_dim: int, target_scale: float = 1.0
     ) -> None:
@@ -32,6 +34,16 @@ class RND(nn.Module):
         with torch.no_grad():
             output.weight.mul_(target_scale)
             output.bias.mul_(target_scale)
+        # A reference error that users may divide by (`calibrate`); a buffer, so checkpoints
+        # keep it.
+        self.register_buffer("error_scale", torch.ones(()))
+
+    @torch.no_grad()
+    def calibrate(self, x: torch.Tensor) -> float:
+        """Set `error_scale` to the mean error on the rows of x (at least 1e-12); returns it."""
+        scale = max(float(self.error(x).mean()), 1e-12)
+        self.error_scale.fill_(scale)  # in place: the registered buffer
+        return scale
 
     def error(self, x: torch.Tensor) -> torch.Tensor:
         """e(x) per row (differentiable in the predictor)."""
@@ -76,6 +88,7 @@ class NumpyRND:
     def __init__(self, rnd: RND) -> None:
         self.target = NumpyMLP.from_torch(rnd.target)
         self.predictor = NumpyMLP.from_torch(rnd.predictor)
+        self.error_scale = float(rnd.error_scale)
 
     def error(self, x: np.ndarray) -> float:
         return float(np.mean(np.square(self.predictor(x) - self.target(x))))

@@ -96,6 +96,9 @@ class SkillConfig(AlgorithmConfig):
     """Optimiser of the VAE and of the prior (SPiRL: RAdam, ReSkill: Adam)."""
     lr: PositiveFloat = 1e-4
     """Learning rate of the VAE (SPiRL: 1e-3, ReSkill: 1e-4)."""
+    lr_schedule: Literal["constant", "cosine"] = "constant"
+    """The VAE's learning rate: constant (SPiRL, ReSkill), or cosine: from `lr` to 0 over the
+    run's iterations, stepped every iteration (ours)."""
     prior_lr: PositiveFloat = 1e-3
     """Learning rate of the prior (SPiRL: the same 1e-3 as the VAE, ReSkill: 1e-3)."""
     prior_lr_decay: Annotated[float, Field(gt=0, le=1)] = 0.999
