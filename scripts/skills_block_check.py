@@ -40,6 +40,7 @@ from benchmark.artifacts import ArtifactStore
 from benchmark.skills import read_curves, skill_artifact
 from benchmark.skills_cli import parse_overrides
 from benchmark.tasks.reskill import collect as reskill_collect
+from benchmark.tasks.reskill import controllers as reskill_controllers
 from benchmark.tasks.reskill.tasks import DATA_TASKS, TASK_CLASSES
 
 FAMILY = "blocks"
@@ -134,7 +135,9 @@ def main(argv: list[str] | None = None) -> int:
     demos = reskill_collect.load(demos_dir)
     env = TASK_CLASSES[DATA_TASKS[FAMILY]]()
     decoded_ok = held_ok = recorded_ok = open_loop_ok = tried = 0
-    for (start, end), (index, _, ok) in zip(
+    names = reskill_controllers.FAMILY_CONTROLLERS[FAMILY]
+    by_controller = {name: {"demos": 0, "replay": 0, "last_skill_held": 0} for name in names}
+    for (start, end), (index, controller, ok) in zip(
         demos["episode_bounds"], demos["episode_info"], strict=True
     ):
         if not ok:
@@ -153,6 +156,10 @@ def main(argv: list[str] | None = None) -> int:
         open_loop = execute(env, env_seed, forced)
         decoded_ok += decoded
         held_ok += held
+        counts = by_controller[names[int(controller)]]
+        counts["demos"] += 1
+        counts["replay"] += decoded
+        counts["last_skill_held"] += held
         recorded_ok += recorded
         open_loop_ok += open_loop
         tried += 1
@@ -187,6 +194,7 @@ def main(argv: list[str] | None = None) -> int:
             "decoded_success_rate": decoded_ok / max(tried, 1),
             "decoded_last_skill_held_successes": held_ok,
             "decoded_last_skill_held_rate": held_ok / max(tried, 1),
+            "by_controller": by_controller,
             "recorded_action_successes": recorded_ok,
             "teacher_forced_open_loop_successes": open_loop_ok,
         },
