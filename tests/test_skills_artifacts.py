@@ -20,12 +20,11 @@ from benchmark.skills_cli import add_skills_command
 TINY = {"epochs": 3, "lr": 1e-3, "flow_hidden": 32, "encoder_hidden": 32, "batch_size": 64}
 
 
-def _build(root: Path, **kwargs: Any) -> Path:
+def _build(root: Path, changes: dict[str, Any] | None = None, **kwargs: Any) -> Path:
     store = ArtifactStore(root)
     dataset = synthetic_dataset(store, episodes=80)
-    return build_skills(
-        dataset, resolve_skill_config("reskill", TINY), store, progress=False, plot=False, **kwargs
-    )
+    config = resolve_skill_config("reskill", {**TINY, **(changes or {})})
+    return build_skills(dataset, config, store, progress=False, plot=False, **kwargs)
 
 
 def _manifest(path: Path) -> dict[str, str]:
@@ -72,13 +71,15 @@ def test_corrupt_artifact_is_detected(tmp_path: Path) -> None:
         _build(tmp_path)
 
 
-def test_interrupted_build_resumes_to_the_same_artifact(tmp_path: Path) -> None:
+@pytest.mark.parametrize("schedule", ["constant", "cosine"])
+def test_interrupted_build_resumes_to_the_same_artifact(tmp_path: Path, schedule: str) -> None:
+    changes = {"lr_schedule": schedule}
     with pytest.raises(TrainingInterrupted):
-        _build(tmp_path / "resumed", checkpoint_every=1, stop_after_epochs=2)
+        _build(tmp_path / "resumed", changes, checkpoint_every=1, stop_after_epochs=2)
     resume = list((tmp_path / "resumed" / "skills").glob(".*.resume"))
     assert len(resume) == 1 and (resume[0] / "checkpoint.pt").exists()
-    resumed = _build(tmp_path / "resumed", checkpoint_every=1)
-    straight = _build(tmp_path / "straight")
+    resumed = _build(tmp_path / "resumed", changes, checkpoint_every=1)
+    straight = _build(tmp_path / "straight", changes)
     assert _manifest(resumed) == _manifest(straight)
 
 
