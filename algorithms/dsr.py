@@ -35,7 +35,7 @@ c ∈ [0.2, 0.6].
    gaps"). `epoch_mean` (the default) calibrates online instead: e is divided by the predictor's
    mean error on the latest epoch's pairs (after its update on them; 1 before the first update),
    so c is a fixed fraction of the error of the moment and only the better-known pairs of the
-   moment are refined (on SlipperyPush about 10-15% of the steps' weight).
+   moment are refined (measured mean weight per epoch 0.1-0.3 on SlipperyPush and TableCleanup).
 
 The ablations are configurations of this class, registered by preset (not copies):
 `direct_refinement` (refinement "direct": w ≡ 1, no RND) and `no_refinement` (refinement "none":
@@ -132,9 +132,8 @@ class DSR(HierarchicalPPO):
         """w for (s, z): 1 without RND (direct refinement), else the mapped RND error."""
         if rnd is None:
             return 1.0
-        error = rnd.error(self.rnd_input(s, z))
-        if self.config.rnd_error_scale == "epoch_mean":
-            error /= rnd.error_scale
+        # The scale stays 1 unless `epoch_mean` calibrates it at each update.
+        error = rnd.error(self.rnd_input(s, z)) / rnd.error_scale
         return float(refinement_weight(error, self.config.rnd_c, self.config.rnd_k))
 
     def rnd_input(self, s: np.ndarray, z: np.ndarray) -> np.ndarray:

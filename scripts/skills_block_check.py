@@ -59,22 +59,22 @@ def encode_windows(
     return starts, segments, z
 
 
-def replay(
-    model: SkillModel, env: Any, obs0: np.ndarray, z: torch.Tensor, hold_last: bool = False
-) -> bool:
-    """Whether the skills z (one per window) decoded closed loop succeed; the env is reset
-    already (obs0 is the reset observation). The skills run H steps each; with `hold_last` the
-    last one then goes on until the env's time limit (the demonstration stopped where its
-    controller reported success, so its windows can end well before the limit)."""
-    obs, success = obs0, False
-    steps = env.horizon if hold_last else min(len(z) * model.horizon, env.horizon)
-    for t in range(steps):
+def replay(model: SkillModel, env: Any, obs0: np.ndarray, z: torch.Tensor) -> tuple[bool, bool]:
+    """Whether the skills z (one per window) decoded closed loop succeed, (within their windows,
+    by the env's time limit): the skills run H steps each, then the last one goes on until the
+    limit (the demonstration stopped where its controller reported success, so its windows can
+    end well before it). The env is reset already (obs0 is the reset observation)."""
+    obs, success, within_windows = obs0, False, False
+    windows_end = min(len(z) * model.horizon, env.horizon)
+    for t in range(env.horizon):
         k = min(t // model.horizon, len(z) - 1)
         with torch.no_grad():
             action = model.decode(torch.as_tensor(obs)[None], z[k : k + 1])[0].numpy()
         obs, _, _, _, info = env.step(action)
         success |= bool(info["success"])
-    return success
+        if t + 1 == windows_end:
+            within_windows = success
+    return within_windows, success
 
 
 def teacher_forced(
@@ -148,9 +148,7 @@ def main(argv: list[str] | None = None) -> int:
         if not np.allclose(obs0, states[0], atol=1e-5):
             raise RuntimeError(f"demo {index}: the reset does not reproduce its start state")
         starts, segments, z = encode_windows(model, states, actions)
-        decoded = replay(model, env, obs0, z)
-        obs0, _ = env.reset(seed=env_seed)
-        held = replay(model, env, obs0, z, hold_last=True)
+        decoded, held = replay(model, env, obs0, z)
         recorded = execute(env, env_seed, actions)
         forced = teacher_forced(model, starts, segments, z, len(actions))
         open_loop = execute(env, env_seed, forced)
