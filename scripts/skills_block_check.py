@@ -10,10 +10,12 @@
 3. Replays each one in the data-collection env (PlaceMultiGoal) from the demonstration's own
    start state (the reset seed the collector drew for it): for k = 0, 1, ..., the demonstration's
    H-step window starting at k·H (the last window is the final H steps) is encoded to its
-   posterior mean z, and the closed-loop decoder acts for H steps from the env's actual states.
-   A replay succeeds if `info["success"]` holds at any step. The demonstrations stop where their
-   controller reported success, so their windows often end before the env's 50-step limit; a
-   second count lets the last skill go on to that limit ("last skill held"). The demonstrations'
+   posterior mean z, and the closed-loop decoder acts with it from the env's actual states, from
+   the window's start to the next window's (so the last skill starts where its window does, and
+   the one before it is cut short). A replay succeeds if `info["success"]` holds at any step
+   within the demonstration's length. The demonstrations stop where their controller reported
+   success, so their windows often end before the env's 50-step limit; a second count lets the
+   last skill go on to that limit ("last skill held"). The demonstrations'
    own actions are replayed too, as a check that the env reproduces them, and so are the decoded
    actions computed on the demonstration's own states (teacher forcing) executed open loop: the
    gap between that and the closed-loop rate is what feeding the decoder its own states costs.
@@ -59,15 +61,21 @@ def encode_windows(
     return starts, segments, z
 
 
-def replay(model: SkillModel, env: Any, obs0: np.ndarray, z: torch.Tensor) -> tuple[bool, bool]:
-    """Whether the skills z (one per window) decoded closed loop succeed, (within their windows,
-    by the env's time limit): the skills run H steps each, then the last one goes on until the
+def replay(
+    model: SkillModel, env: Any, obs0: np.ndarray, starts: list[int], z: torch.Tensor
+) -> tuple[bool, bool]:
+    """Whether the skills z decoded closed loop succeed, (within their windows, by the env's time
+    limit): skill k acts from its window's start `starts[k]` until the next window's (the last
+    window is the demonstration's final H steps, so it can start before the one ahead of it
+    ends: that one is cut short, as `teacher_forced` does), then the last one goes on until the
     limit (the demonstration stopped where its controller reported success, so its windows can
     end well before it). The env is reset already (obs0 is the reset observation)."""
     obs, success, within_windows = obs0, False, False
-    windows_end = min(len(z) * model.horizon, env.horizon)
+    windows_end = min(starts[-1] + model.horizon, env.horizon)
+    k = 0
     for t in range(env.horizon):
-        k = min(t // model.horizon, len(z) - 1)
+        while k + 1 < len(starts) and starts[k + 1] <= t:
+            k += 1
         with torch.no_grad():
             action = model.decode(torch.as_tensor(obs)[None], z[k : k + 1])[0].numpy()
         obs, _, _, _, info = env.step(action)
@@ -148,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
         if not np.allclose(obs0, states[0], atol=1e-5):
             raise RuntimeError(f"demo {index}: the reset does not reproduce its start state")
         starts, segments, z = encode_windows(model, states, actions)
-        decoded, held = replay(model, env, obs0, z)
+        decoded, held = replay(model, env, obs0, starts, z)
         recorded = execute(env, env_seed, actions)
         forced = teacher_forced(model, starts, segments, z, len(actions))
         open_loop = execute(env, env_seed, forced)
