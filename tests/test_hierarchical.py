@@ -200,6 +200,10 @@ def test_rnd_error_is_small_on_trained_inputs_and_large_on_new_ones():
     x = seen[:3]
     expected = rnd.error(x).detach().tolist()
     assert [copy.error(row.numpy()) for row in x] == pytest.approx(expected, rel=1e-4)
+    # Its fused pass (both networks at once) agrees with running the two copies one by one.
+    rows = torch.cat([seen[:20], novel[:20]]).numpy()
+    separate = [float(np.mean(np.square(copy.predictor(r) - copy.target(r)))) for r in rows]
+    assert [copy.error(r) for r in rows] == pytest.approx(separate, rel=1e-6)
 
 
 def test_dsr_weights_come_from_the_rnd_error():

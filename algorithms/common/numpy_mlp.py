@@ -50,6 +50,8 @@ class NumpyMLP:
                     raise ValueError("two activations in a row")
                 name = type(layer).__name__.lower()
                 slope = float(layer.negative_slope) if isinstance(layer, nn.LeakyReLU) else 0.0
+                if not 0.0 <= slope <= 1.0:
+                    raise ValueError(f"LeakyReLU slope {slope} outside [0, 1]")
                 layers[-1] = (weight, bias, name, slope)
             else:
                 raise TypeError(f"NumpyMLP cannot copy a {type(layer).__name__} layer")
@@ -58,14 +60,19 @@ class NumpyMLP:
     def __call__(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=np.float32)
         for weight, bias, activation, slope in self.layers:
-            x = x @ weight + bias
-            if activation == "tanh":
-                x = np.tanh(x)
-            elif activation == "relu":
-                x = np.maximum(x, 0.0)
-            elif activation == "leakyrelu":
-                x = np.where(x > 0, x, slope * x)
+            x = activate(x @ weight + bias, activation, slope)
         return x
+
+
+def activate(x: np.ndarray, activation: str, slope: float = 0.0) -> np.ndarray:
+    """The activation `activation` ("identity", "tanh", "relu" or "leakyrelu" with `slope`)."""
+    if activation == "tanh":
+        return np.tanh(x)
+    if activation == "relu":
+        return np.maximum(x, 0.0)
+    if activation == "leakyrelu":
+        return np.maximum(x, slope * x)  # = where(x > 0, x, slope·x), exactly, for 0 <= slope <= 1
+    return x
 
 
 def _flatten(module: nn.Module) -> list[nn.Module]:

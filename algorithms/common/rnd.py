@@ -14,7 +14,7 @@ import torch
 from torch import nn
 
 from algorithms.common.networks import mlp
-from algorithms.common.numpy_mlp import NumpyMLP
+from algorithms.common.numpy_mlp import NumpyMLP, activate
 
 
 class RND(nn.Module):
@@ -83,12 +83,35 @@ def refinement_weight(error: np.ndarray | float, c: float, k: float) -> np.ndarr
 
 
 class NumpyRND:
-    """Numpy copies of an `RND`'s two networks, for the error of one row at a time."""
+    """Numpy copies of an `RND`'s two networks, for the error of one row at a time.
+
+    DSR asks for an error at every env step, so both networks run as one: their first layers
+    (same input) as one matmul of the concatenated weights, the later ones as a batched matmul of
+    the stacked weights. Each output entry is the same dot product as in the separate networks;
+    `tests/test_hierarchical.py` checks the errors against `NumpyMLP` copies run one by one.
+    """
 
     def __init__(self, rnd: RND) -> None:
         self.target = NumpyMLP.from_torch(rnd.target)
         self.predictor = NumpyMLP.from_torch(rnd.predictor)
         self.error_scale = float(rnd.error_scale)
+        pairs = list(zip(self.target.layers, self.predictor.layers, strict=True))
+        (w_t, b_t, act, slope), (w_p, b_p, act_p, _) = pairs[0]
+        assert act == act_p, "target and predictor have the same architecture"
+        self.first = (np.concatenate([w_t, w_p], 1), np.concatenate([b_t, b_p]), act, slope)
+        self.width = w_t.shape[1]
+        self.rest = [
+            (np.stack([w, w_p]), np.stack([b, b_p])[:, None, :], act, slope)
+            for (w, b, act, slope), (w_p, b_p, _, _) in pairs[1:]
+        ]
 
     def error(self, x: np.ndarray) -> float:
-        return float(np.mean(np.square(self.predictor(x) - self.target(x))))
+        """mean_j (predictor(x)_j − target(x)_j)² for one row x."""
+        weight, bias, activation, slope = self.first
+        h = activate(np.asarray(x, dtype=np.float32) @ weight + bias, activation, slope)
+        h = h.reshape(2, 1, self.width)  # [target, predictor] rows
+        for weight, bias, activation, slope in self.rest:
+            h = activate(np.matmul(h, weight) + bias, activation, slope)
+        diff = h[1, 0] - h[0, 0]
+        # np.mean's own float32 reduction and division, without its dispatch overhead.
+        return float(np.add.reduce(diff * diff) / diff.shape[0])
