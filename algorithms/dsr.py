@@ -116,8 +116,8 @@ class DSR(HierarchicalPPO):
                 rnd.predictor.parameters(), lr=self.config.rnd_lr
             )
 
-    def refresh_low_level(self) -> None:
-        super().refresh_low_level()
+    def refresh_numpy_copies(self) -> None:
+        super().refresh_numpy_copies()
         rnd = self.modules.get("rnd")
         self.rnd_copy = NumpyRND(rnd) if isinstance(rnd, RND) else None
 

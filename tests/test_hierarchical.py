@@ -515,11 +515,12 @@ def test_low_level_numpy_sampling_has_the_policy_density():
     rng = np.random.default_rng(0)
     x = rng.normal(size=OBS_DIM + 4 + ACT_DIM).astype(np.float32)
     noise = rng.normal(size=ACT_DIM).astype(np.float32)
-    action, log_prob = low.sample_residual(x, noise)
+    assert low.residual is not None
+    action, log_prob = low.residual.sample(x, noise)
     expected = policy.log_prob(torch.as_tensor(x)[None], torch.as_tensor(action)[None])
     assert log_prob == pytest.approx(float(expected.detach()), abs=1e-5)
     assert np.allclose(
         action,
-        policy.deterministic(torch.as_tensor(x)).numpy() + low.residual_std * noise,
+        policy.deterministic(torch.as_tensor(x)).numpy() + low.residual.std * noise,
         atol=1e-6,
     )

@@ -6,9 +6,9 @@
                  a_res ~ π^r(a_res | s_t, z, a_dec), a residual action increment;
                  a_t = a_dec + w_t·a_res, with a refinement weight w_t in [0, 1]
 
-Acting runs the low level's networks as numpy copies (`LowLevel`, see `algorithms.common.
-numpy_mlp`), and the prior's inverse too (`SkillModel.numpy_prior_inverse`): at one row per env
-step torch's per-op overhead would cost more than the env step.
+Acting runs the networks as numpy copies (`NumpyGaussian` for the high level, `LowLevel`; see
+`algorithms.common.numpy_mlp`), and the prior's inverse too (`SkillModel.numpy_prior_inverse`):
+at one row per env step torch's per-op overhead would cost more than the env step.
 Data are collected on-policy for an epoch of `hl_steps_per_epoch` high-level steps, always whole
 episodes (an epoch ends at the first episode end after that many skills; ReSkill's epochs are 40
 whole episodes per worker, so it cuts none either), and then the algorithm updates both levels.
@@ -149,9 +149,29 @@ WeightFn = Callable[[np.ndarray, np.ndarray], float]
 """w for a state s and skill z (1-d numpy arrays), at evaluation."""
 
 
+class NumpyGaussian:
+    """A numpy snapshot (`NumpyMLP`) of a `GaussianPolicy`: its mean network and its clipped σ,
+    for sampling one row at a time."""
+
+    def __init__(self, policy: GaussianPolicy) -> None:
+        self.mean = NumpyMLP.from_torch(policy.mean_net)
+        with torch.no_grad():
+            std = policy.log_std.exp().clamp(policy.std_min, policy.std_max)
+        self.std = std.cpu().numpy().astype(np.float32)
+        # Σ −log σ − d·log(2π)/2, the same for every sample
+        self._log_density_offset = float(
+            -np.log(self.std.astype(np.float64)).sum() - 0.5 * np.log(2.0 * np.pi) * len(self.std)
+        )
+
+    def sample(self, x: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, float]:
+        """a = μ(x) + σ·noise for standard-normal `noise`, and log π(a | x)."""
+        log_prob = -0.5 * float(np.dot(noise, noise)) + self._log_density_offset
+        return self.mean(x) + self.std * noise, log_prob
+
+
 class LowLevel:
-    """Numpy copies (`NumpyMLP`) of the low level: the frozen decoder and the residual's mean and
-    std. Acting runs these at every env step; `HierarchicalPPO` rebuilds them after each update,
+    """Numpy copies (`NumpyMLP`) of the low level: the frozen decoder and the residual policy.
+    Acting runs these at every env step; `HierarchicalPPO` rebuilds them after each update,
     so an instance is a snapshot that training never changes."""
 
     def __init__(self, skills: SkillModel, residual: GaussianPolicy | None) -> None:
@@ -160,18 +180,7 @@ class LowLevel:
         decoder = skills.vae.decoder
         assert isinstance(decoder, ClosedLoopDecoder)
         self.decoder = NumpyMLP.from_torch(decoder.net)
-        self.residual_mean: NumpyMLP | None = None
-        self.residual_std = np.zeros(0, dtype=np.float32)
-        self._log_density_offset = 0.0  # Σ −log σ − d·log(2π)/2, the same for every sample
-        if residual is not None:
-            self.residual_mean = NumpyMLP.from_torch(residual.mean_net)
-            with torch.no_grad():
-                std = residual.log_std.exp().clamp(residual.std_min, residual.std_max)
-            self.residual_std = std.cpu().numpy().astype(np.float32)
-            self._log_density_offset = float(
-                -np.log(self.residual_std.astype(np.float64)).sum()
-                - 0.5 * np.log(2.0 * np.pi) * len(self.residual_std)
-            )
+        self.residual = NumpyGaussian(residual) if residual is not None else None
 
     def normalize(self, s: np.ndarray) -> np.ndarray:
         """The observation as the skill model sees it."""
@@ -181,12 +190,6 @@ class LowLevel:
         """a_dec = decoder(s, z)."""
         return self.decoder(np.concatenate([self.normalize(s), z]))
 
-    def sample_residual(self, x: np.ndarray, noise: np.ndarray) -> tuple[np.ndarray, float]:
-        """a_res = μ(x) + σ·noise for standard-normal `noise`, and log π(a_res | x)."""
-        assert self.residual_mean is not None
-        log_prob = -0.5 * float(np.dot(noise, noise)) + self._log_density_offset
-        return self.residual_mean(x) + self.residual_std * noise, log_prob
-
 
 class HierarchicalResidualPolicy:
     """The deterministic hierarchical policy: the HL mean n at the episode start and every H
@@ -195,16 +198,15 @@ class HierarchicalResidualPolicy:
 
     def __init__(
         self,
-        hl_policy: GaussianPolicy,
+        hl_mean: NumpyMLP,
         prior_inverse: NumpyInverse,
         horizon: int,
         low: LowLevel,
         weight: WeightFn,
         action_bounds: tuple[np.ndarray, np.ndarray] | None,
-        device: torch.device,
     ) -> None:
-        self.hl_policy, self.prior_inverse, self.horizon = hl_policy, prior_inverse, horizon
-        self.low, self.weight, self.bounds, self.device = low, weight, action_bounds, device
+        self.hl_mean, self.prior_inverse, self.horizon = hl_mean, prior_inverse, horizon
+        self.low, self.weight, self.bounds = low, weight, action_bounds
         self.z: np.ndarray | None = None
         self.t = 0
 
@@ -214,13 +216,11 @@ class HierarchicalResidualPolicy:
     def act(self, obs: np.ndarray) -> np.ndarray:
         s = np.asarray(obs, dtype=np.float32)
         if self.z is None or self.t % self.horizon == 0:
-            with torch.no_grad():
-                n = self.hl_policy.deterministic(torch.as_tensor(s, device=self.device)[None])
-            self.z = self.prior_inverse(n[0].cpu().numpy(), s)
+            self.z = self.prior_inverse(self.hl_mean(s), s)
         self.t += 1
         action = self.low.decode(s, self.z)
-        if self.low.residual_mean is not None:
-            increment = self.low.residual_mean(np.concatenate([s, self.z, action]))
+        if self.low.residual is not None:
+            increment = self.low.residual.mean(np.concatenate([s, self.z, action]))
             action = action + self.weight(s, self.z) * increment
         return np.clip(action, *self.bounds) if self.bounds is not None else action
 
@@ -272,7 +272,7 @@ class HierarchicalPPO(Algorithm):
         self.rng = np.random.default_rng(numpy_seq)
         self.rollout = SkillRollout()
         self.epochs_done = 0
-        self.refresh_low_level()
+        self.refresh_numpy_copies()
 
     # -- structure (subclasses extend) --------------------------------------------------------
 
@@ -340,18 +340,17 @@ class HierarchicalPPO(Algorithm):
 
     # -- acting --------------------------------------------------------------------------------
 
-    @torch.no_grad()
     def choose_skill(self, obs: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
         """(n, log π^h(n|s), z) for the state `obs`: n ~ π^h(·|s), z = prior.inverse(n, s)."""
         s = np.asarray(obs, dtype=np.float32)
-        n, log_prob = self.hl_policy.sample(
-            torch.as_tensor(s, device=self.device)[None], self.generator
-        )
-        n_row = n[0].cpu().numpy()
-        return n_row, float(log_prob[0]), self.prior_inverse(n_row, s)
+        noise = torch.randn(self.n_z, generator=self.generator, device=self.device)
+        n, log_prob = self.hl_copy.sample(s, noise.cpu().numpy())
+        return n, log_prob, self.prior_inverse(n, s)
 
-    def refresh_low_level(self) -> None:
-        """Rebuild the numpy copies the low level acts with (after any weight change)."""
+    def refresh_numpy_copies(self) -> None:
+        """Rebuild the numpy copies that acting uses (after any weight change): the high-level
+        policy and the low level."""
+        self.hl_copy = NumpyGaussian(self.hl_policy)
         self.low = LowLevel(self.skill_model, self.residual)
 
     # -- training ------------------------------------------------------------------------------
@@ -371,9 +370,9 @@ class HierarchicalPPO(Algorithm):
                     s = np.asarray(obs, dtype=np.float32)
                     a_dec = low.decode(s, z)
                     x = np.concatenate([s, z, a_dec])
-                    if low.residual_mean is not None:
+                    if low.residual is not None:
                         noise = self.rng.standard_normal(self.act_dim).astype(np.float32)
-                        a_res, res_log_prob = low.sample_residual(x, noise)
+                        a_res, res_log_prob = low.residual.sample(x, noise)
                         weight = self.residual_weight(s, z, skill_start)
                         action = a_dec + weight * a_res
                     else:
@@ -401,7 +400,7 @@ class HierarchicalPPO(Algorithm):
                 self.rollout.add_skill(skill, steps)
             if end != RUNNING and self.rollout.num_skills >= cfg.hl_steps_per_epoch:
                 self.update(ctx)
-                self.refresh_low_level()
+                self.refresh_numpy_copies()
                 self.rollout.clear()
                 self.epochs_done += 1
 
@@ -475,13 +474,12 @@ class HierarchicalPPO(Algorithm):
 
     def eval_policy(self) -> HierarchicalResidualPolicy:
         return HierarchicalResidualPolicy(
-            copy.deepcopy(self.hl_policy).eval(),
+            self.hl_copy.mean,  # snapshots: updates build new ones
             self.prior_inverse,
             self.horizon,
-            self.low,  # a snapshot: updates build a new one
+            self.low,
             self.eval_weight(),
             self.bounds if self.config.clip_actions else None,
-            self.device,
         )
 
     # -- state ---------------------------------------------------------------------------------
@@ -507,4 +505,4 @@ class HierarchicalPPO(Algorithm):
         self.generator.set_state(state["torch_generator"])
         self.rng.bit_generator.state = copy.deepcopy(dict(state["numpy_rng"]))
         self.epochs_done = int(state["epochs_done"])
-        self.refresh_low_level()
+        self.refresh_numpy_copies()

@@ -55,7 +55,14 @@ class NumpyMLP:
                 layers[-1] = (weight, bias, name, slope)
             else:
                 raise TypeError(f"NumpyMLP cannot copy a {type(layer).__name__} layer")
-        return cls([(w.astype(np.float32), b.astype(np.float32), a, s) for w, b, a, s in layers])
+        # Row-major [in, out] weights: numpy's one-row matmul reads them ~25% faster than the
+        # column-major transpose of torch's [out, in] layout.
+        return cls(
+            [
+                (np.ascontiguousarray(w, np.float32), b.astype(np.float32), a, s)
+                for w, b, a, s in layers
+            ]
+        )
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=np.float32)
