@@ -505,6 +505,16 @@ def test_gaussian_policy_density_matches_torch_distributions():
     assert torch.allclose(policy.distribution(x)[1], torch.full((3,), 0.2))
 
 
+@pytest.mark.parametrize("name", FAMILY)
+def test_high_level_samples_carry_their_policy_log_density(name):
+    algo = make(name)
+    obs = np.random.default_rng(0).normal(size=OBS_DIM).astype(np.float32)
+    n, log_prob, z = algo.choose_skill(obs)
+    expected = algo.hl_policy.log_prob(torch.as_tensor(obs)[None], torch.as_tensor(n)[None])
+    assert log_prob == pytest.approx(float(expected.detach()), abs=1e-4)
+    assert np.allclose(z, algo.prior_inverse(n, obs))
+
+
 def test_low_level_numpy_sampling_has_the_policy_density():
     from algorithms.common.hierarchical import LowLevel
     from algorithms.common.ppo import GaussianPolicy
