@@ -1,6 +1,9 @@
 """Skill model on the ReSkill block dataset: held-out reconstruction, prior NLL, closed-loop replay.
 
     python scripts/skills_block_check.py --episodes 4000 --workers 2 --set validation_segments=2000
+    # the model that meets the 70% replay target (README, "Skill models on the block data"):
+    python scripts/skills_block_check.py --episodes 40000 --preset spirl \
+        --set validation_segments=2000 --set lr_schedule=cosine --set beta=0.001
 
 1. Builds (or finds) the block dataset (ReSkill's Perlin action noise) and the skill model of the
    preset (default reskill) in the artifact store, and reads the held-out metrics of its last
