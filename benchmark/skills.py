@@ -51,7 +51,9 @@ from algorithms.skills.model import SkillModel
 from benchmark.artifacts import ArtifactStore, verify
 from benchmark.store import atomic_write_bytes, atomic_write_text
 
-SKILLS_FORMAT_VERSION = "1"
+SKILLS_FORMAT_VERSION = "2"
+"""Part of every skill artifact's key; 2: the flow's `flow_coupling` (ReSkill's coupling, the
+new default) and the other fidelity fields were added, so no earlier model is reused."""
 CURVE_COLUMNS = (
     "epoch",
     "iterations",
@@ -112,13 +114,20 @@ class SegmentData:
         return np.maximum((lengths - horizon) // stride + 1, 0)
 
     def random_window_per_episode(
-        self, episodes: np.ndarray, horizon: int, stride: int, rng: np.random.Generator
+        self,
+        episodes: np.ndarray,
+        horizon: int,
+        stride: int,
+        rng: np.random.Generator,
+        excluded: int = 0,
     ) -> np.ndarray:
-        """One window start drawn uniformly from each episode's windows (episodes shorter than
+        """One window start drawn uniformly from each episode's windows but its last `excluded`
+        ones (an episode with no more windows than that gives its first; episodes shorter than
         `horizon` give none), in the order of `episodes`."""
         count = self.window_counts(episodes, horizon, stride)
         keep = count > 0
         first, count = self.bounds[episodes, 0][keep], count[keep]
+        count = np.maximum(count - excluded, 1)
         return first + stride * (rng.random(len(first)) * count).astype(np.int64)
 
     def gather(self, starts: np.ndarray, horizon: int) -> tuple[np.ndarray, np.ndarray]:
@@ -262,7 +271,7 @@ def train_skill_model(
     if windows_per_epoch < 2:
         raise ValueError(f"{dataset_dir}: fewer than 2 training episodes of {config.horizon} steps")
     batch = min(config.batch_size, windows_per_epoch)
-    n_batches = windows_per_epoch // batch
+    n_batches = config.epoch_cycles * windows_per_epoch // batch
     total = config.epochs * n_batches
     vae_schedule = torch.optim.lr_scheduler.LambdaLR(
         opt_vae,
@@ -297,14 +306,12 @@ def train_skill_model(
         while epoch < config.epochs:
             model.train()
             rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(1, epoch)))
-            if per_episode:
-                order = rng.permutation(
-                    data.random_window_per_episode(
-                        train_eps, config.horizon, config.segment_stride, rng
-                    )
-                )
-            else:
-                order = rng.permutation(train_starts)
+            order = np.concatenate(
+                [
+                    _epoch_windows(data, train_eps, train_starts, config, rng)
+                    for _ in range(config.epoch_cycles)
+                ]
+            )
             sums = np.zeros(4)
             for b in range(n_batches):
                 s, a = _to_tensors(
@@ -319,7 +326,8 @@ def train_skill_model(
                 opt_prior.step()
                 vae_schedule.step()
                 iteration += 1
-                if iteration % config.prior_lr_decay_every == 0:
+                clock = iteration if config.prior_lr_decay_clock == "iterations" else b
+                if clock % config.prior_lr_decay_every == 0:
                     schedule.step()
                 sums += [
                     float(vae_loss.total.detach()),
@@ -389,6 +397,29 @@ def train_skill_model(
     text = json.dumps(summary, indent=1, sort_keys=True) + "\n"
     atomic_write_text(out_dir / "summary.json", text)
     return summary
+
+
+def _epoch_windows(
+    data: SegmentData,
+    train_eps: np.ndarray,
+    train_starts: np.ndarray,
+    config: SkillConfig,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """One pass's window starts in their training order: under `window_per_episode` one random
+    window per episode (each episode once, or episodes drawn with replacement), else every
+    window; shuffled."""
+    if config.epoch_samples == "all_windows":
+        return rng.permutation(train_starts)
+    episodes = train_eps
+    if config.episode_draw == "with_replacement":
+        counts = data.window_counts(train_eps, config.horizon, config.segment_stride)
+        eligible = train_eps[counts > 0]
+        episodes = rng.choice(eligible, size=len(eligible), replace=True)
+    windows = data.random_window_per_episode(
+        episodes, config.horizon, config.segment_stride, rng, config.crop_excluded_windows
+    )
+    return rng.permutation(windows)
 
 
 def write_curves(path: Path, rows: Sequence[Mapping[str, float]]) -> None:

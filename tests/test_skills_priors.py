@@ -17,8 +17,10 @@ from algorithms.skills.priors import ConditionalRealNVP, GaussianMLPPrior, Skill
 OBS = 5
 
 
-def _random_flow(latent: int = 4) -> ConditionalRealNVP:
-    cfg = resolve_skill_config("reskill", {"latent_dim": latent, "flow_hidden": 32})
+def _random_flow(latent: int = 4, coupling: str = "reskill") -> ConditionalRealNVP:
+    cfg = resolve_skill_config(
+        "reskill", {"latent_dim": latent, "flow_hidden": 32, "flow_coupling": coupling}
+    )
     torch.manual_seed(0)
     flow = ConditionalRealNVP(OBS, cfg).double()
     with torch.no_grad():  # leave the identity init: a non-trivial map
@@ -30,7 +32,7 @@ def _random_flow(latent: int = 4) -> ConditionalRealNVP:
 def _gaussian_prior() -> GaussianMLPPrior:
     cfg = resolve_skill_config("spirl", {"prior_layers": 2, "prior_hidden": 16})
     torch.manual_seed(1)
-    return GaussianMLPPrior(OBS, cfg).double()
+    return GaussianMLPPrior(OBS, cfg).double().eval()  # SPiRL's BatchNorm: the eval-mode map
 
 
 def _numerical_log_det(prior: SkillPrior, z: torch.Tensor, s: torch.Tensor, eps: float = 1e-6):
@@ -49,9 +51,10 @@ def _numerical_log_det(prior: SkillPrior, z: torch.Tensor, s: torch.Tensor, eps:
     return torch.stack(out)
 
 
+@pytest.mark.parametrize("coupling", ["reskill", "shared_net"])
 @pytest.mark.parametrize("latent", [4, 3])
-def test_flow_inverse_undoes_forward(latent: int) -> None:
-    flow = _random_flow(latent)
+def test_flow_inverse_undoes_forward(latent: int, coupling: str) -> None:
+    flow = _random_flow(latent, coupling)
     g = torch.Generator().manual_seed(0)
     z = torch.randn(64, latent, generator=g, dtype=torch.float64) * 2
     s = torch.randn(64, OBS, generator=g, dtype=torch.float64)
@@ -90,10 +93,14 @@ def test_gaussian_prior_density_matches_torch() -> None:
 
 def test_presets_match_the_reference() -> None:
     spirl, reskill = resolve_skill_config("spirl"), resolve_skill_config("reskill")
-    assert (spirl.latent_dim, spirl.beta, spirl.horizon) == (10, 1e-2, 10)
+    assert (spirl.latent_dim, spirl.horizon) == (10, 10)
     assert spirl.prior == "gaussian_mlp"
     assert (reskill.latent_dim, reskill.beta, reskill.prior) == (4, 1e-8, "flow")
     assert (reskill.flow_couplings, reskill.flow_hidden) == (4, 512)
+    assert reskill.flow_coupling == "reskill" and reskill.kl_reduction == "batch_sum"
+    assert (reskill.validation_fraction, reskill.crop_excluded_windows) == (0.01, 2)
+    assert reskill.epochs == 151  # the model ReSkill saves last (epoch index 150 of 200)
+    assert (spirl.beta, spirl.epoch_cycles, spirl.batch_norm) == (1e-4, 10, True)
     assert resolve_skill_config("spirl_open_loop").decoder == "open_loop"
     assert {spirl.batch_size, reskill.batch_size} == {128}
     for values in PRESETS.values():
@@ -114,7 +121,11 @@ def test_overrides_are_validated() -> None:
     assert all(f.description for f in SkillConfig.model_fields.values())
 
 
-@pytest.mark.parametrize("make", [_random_flow, _gaussian_prior])
+def _shared_net_flow() -> ConditionalRealNVP:
+    return _random_flow(4, "shared_net")
+
+
+@pytest.mark.parametrize("make", [_random_flow, _shared_net_flow, _gaussian_prior])
 def test_numpy_inverse_matches_torch(make) -> None:
     """The numpy copy the hierarchical algorithms act with computes the same z as `inverse`, for a
     batch and for one row."""
@@ -147,3 +158,51 @@ def test_skill_model_numpy_prior_inverse_normalizes_like_torch() -> None:
         expected = model.prior_inverse(n, obs).numpy()
     inverse = model.numpy_prior_inverse()
     np.testing.assert_allclose(inverse(n.numpy(), obs.numpy()), expected, rtol=1e-5, atol=1e-5)
+
+
+def test_reskill_coupling_log_scale_stays_within_one_per_coupling() -> None:
+    """ReSkill's scale net ends in tanh: however large the weights and inputs, one coupling
+    scales each entry by at most e^±1 (so z can shrink by e^-2 per dimension over the flow's
+    two couplings on it, not e^-6 as with the shared net's 3·tanh(raw/3))."""
+    flow = _random_flow(4, "reskill")
+    with torch.no_grad():
+        for p in flow.parameters():
+            p.mul_(40.0)  # saturate the tanh
+    g = torch.Generator().manual_seed(3)
+    z = torch.randn(256, 4, generator=g, dtype=torch.float64) * 10
+    s = torch.randn(256, OBS, generator=g, dtype=torch.float64) * 10
+    with torch.no_grad():
+        for coupling in flow.couplings:
+            n, log_det = coupling(z, s)
+            kept, _ = coupling._halves(z)
+            log_s = coupling.scale_net(torch.cat([kept, s], -1))
+            assert log_s.abs().max() <= 1.0
+            assert log_s.abs().max() > 0.99  # saturated: the bound is what holds it
+            torch.testing.assert_close(log_det, log_s.sum(-1))
+            assert log_det.abs().max() <= 2.0  # two entries move per coupling (d = 4)
+            z = n
+        shared = _random_flow(4, "shared_net")
+        for p in shared.parameters():
+            p.mul_(40.0)
+        z = torch.randn(256, 4, generator=g, dtype=torch.float64)
+        _, log_det = shared(z, s)
+        assert log_det.abs().max() > 2.0 * 4  # ours scales far further over its four couplings
+
+
+def test_reskill_coupling_splits_z_in_halves_and_flips_every_other_layer() -> None:
+    """As ReSkill's `stacked_NVP`: layer 0 keeps z[:2] and moves z[2:], layer 1 the other way,
+    each through its own scale and shift networks."""
+    flow = _random_flow(4, "reskill")
+    z = torch.randn(16, 4, dtype=torch.float64)
+    s = torch.randn(16, OBS, dtype=torch.float64)
+    with torch.no_grad():
+        for i, coupling in enumerate(flow.couplings):
+            n, _ = coupling(z, s)
+            kept = slice(2, 4) if i % 2 else slice(0, 2)
+            moved = slice(0, 2) if i % 2 else slice(2, 4)
+            torch.testing.assert_close(n[:, kept], z[:, kept], atol=0, rtol=0)
+            assert not torch.allclose(n[:, moved], z[:, moved])
+            assert coupling.scale_net is not coupling.shift_net
+            assert isinstance(coupling.scale_net[-1], torch.nn.Tanh)
+            assert not isinstance(coupling.shift_net[-1], torch.nn.Tanh)
+            assert isinstance(coupling.scale_net[1], torch.nn.LeakyReLU)

@@ -159,3 +159,83 @@ def test_skill_key_leaves_out_later_fields_at_their_default(tmp_path: Path) -> N
     assert "lr_schedule" not in plain["config"]  # artifacts built before it keep their address
     cosine = skill_key(tmp_path, resolve_skill_config("reskill", {"lr_schedule": "cosine"}))
     assert cosine["config"]["lr_schedule"] == "cosine" and cosine != plain
+
+
+def test_reskill_crop_never_starts_in_the_last_two_windows() -> None:
+    """ReSkill's crop draws a start from randint(0, len - H - 1): the windows starting at
+    len - H - 1 and len - H are never trained on; `crop_excluded_windows: 2` does the same."""
+    data = SegmentData.__new__(SegmentData)
+    data.bounds = np.array([[0, 15], [15, 40], [40, 51]])
+    episodes = np.array([0, 1, 2])
+    draws = np.stack(
+        [
+            data.random_window_per_episode(episodes, 10, 1, np.random.default_rng(seed), 2)
+            for seed in range(400)
+        ]
+    )
+    # windows start at 0..5, 15..30, 40..41: the last two of each are left out
+    for column, (first, last) in enumerate([(0, 3), (15, 28), (40, 40)]):
+        assert set(draws[:, column]) == set(range(first, last + 1))
+
+
+def test_reskill_epoch_draws_episodes_with_replacement(tmp_path: Path) -> None:
+    """ReSkill's dataset item ignores its index and draws a random episode: an epoch repeats
+    some episodes and skips others; the default gives each training episode once."""
+    from benchmark.skills import _epoch_windows
+
+    write_synthetic_dataset(tmp_path / "data", episodes=200)
+    data = SegmentData(tmp_path / "data")
+    train = np.arange(data.episodes)
+    starts = data.segment_starts(train, 10)
+    episode_of = np.searchsorted(data.bounds[:, 0], np.arange(len(data.observations)), "right") - 1
+
+    def episodes_drawn(**overrides: object) -> np.ndarray:
+        config = resolve_skill_config("reskill", overrides)
+        windows = _epoch_windows(data, train, starts, config, np.random.default_rng(0))
+        return episode_of[windows]
+
+    once = episodes_drawn(episode_draw="each_once")
+    assert sorted(once) == list(train)
+    drawn = episodes_drawn()  # the preset: with replacement
+    assert len(drawn) == len(train) and len(set(drawn)) < 0.8 * len(train)
+
+
+def test_kl_summed_over_the_batch_weighs_batch_size_times_the_mean() -> None:
+    """`kl_reduction: batch_sum` (ReSkill's `vae_loss`) puts β·Σ_batch KL in the loss."""
+    from algorithms.skills.vae import SkillVAE
+
+    losses = {}
+    for reduction in ("batch_mean", "batch_sum"):
+        cfg = resolve_skill_config("reskill", {"beta": 0.5, "kl_reduction": reduction})
+        torch.manual_seed(0)
+        vae = SkillVAE(6, 3, cfg).eval()
+        g = torch.Generator().manual_seed(1)
+        states, actions = torch.randn(32, 10, 6, generator=g), torch.randn(32, 10, 3, generator=g)
+        losses[reduction], _ = vae.loss(states, actions, torch.Generator().manual_seed(2))
+    mean, total = losses["batch_mean"], losses["batch_sum"]
+    torch.testing.assert_close(mean.kl, total.kl)  # the logged KL stays per segment
+    torch.testing.assert_close(mean.total, mean.reconstruction + 0.5 * mean.kl)
+    torch.testing.assert_close(total.total, total.reconstruction + 0.5 * 32 * total.kl)
+
+
+def test_prior_lr_decays_by_batch_index_as_reskill(tmp_path: Path) -> None:
+    """ReSkill steps its prior's ExponentialLR after batch i when i % 500 == 0, i restarting every
+    epoch: with fewer than 500 batches per epoch, once per epoch. The default counts the run's
+    iterations instead; epoch cycles multiply an epoch's batches."""
+    from benchmark.skills import train_skill_model
+
+    write_synthetic_dataset(tmp_path / "data", episodes=60)
+    base = {"epochs": 3, "batch_size": 16, "flow_hidden": 32, "prior_lr_decay": 0.5}
+    for clock, cycles, every in (("batch_index", 1, 500), ("iterations", 2, 5)):
+        overrides = {**base, "prior_lr_decay_clock": clock, "epoch_cycles": cycles}
+        config = resolve_skill_config("reskill", {**overrides, "prior_lr_decay_every": every})
+        out = tmp_path / clock
+        summary = train_skill_model(tmp_path / "data", config, out, progress=False, plot=False)
+        per_epoch = cycles * summary["episodes"]["train"] // 16  # the cycles' windows, batched
+        assert summary["iterations"] == 3 * per_epoch
+        lrs = [row["prior_lr"] for row in read_curves(out / "curves.csv")]
+        if clock == "batch_index":  # after batch 0 of each epoch
+            assert lrs == pytest.approx([1e-3 * 0.5**epoch for epoch in (1, 2, 3)])
+        else:
+            ends = (per_epoch, 2 * per_epoch, 3 * per_epoch)
+            assert lrs == pytest.approx([1e-3 * 0.5 ** (it // 5) for it in ends])

@@ -1,9 +1,11 @@
 """The skill model's typed config and the presets that reproduce SPiRL's and ReSkill's settings.
 
-Sources (see `shared/reference/algorithms.md`, "Shared skill model"): SPiRL is clvrai/spirl
-`spirl/models/skill_prior_mdl.py` and `closed_loop_spirl_mdl.py`; ReSkill is krishanrana/reskill
-`reskill/models/skill_vae.py` and `rnvp.py`. Every value set by a preset carries a comment naming
-its source; where we chose something the papers do not specify, the comment says "ours".
+Sources (`docs/fidelity.md` has the table): SPiRL is clvrai/spirl `spirl/models/skill_prior_mdl.py`,
+`closed_loop_spirl_mdl.py`, `spirl/train.py` and `spirl/configs/skill_prior_learning/`; ReSkill is
+krishanrana/reskill `reskill/models/skill_vae.py`, `rnvp.py`, `data/skill_dataloader.py`,
+`train_skill_modules.py` and `configs/skill_mdl/config.yaml`. Every value set by a preset carries
+a comment naming its source; where we chose something the papers do not specify, the comment says
+"ours".
 
     config = resolve_skill_config("reskill", {"epochs": 20})   # preset < overrides, validated
 """
@@ -41,6 +43,17 @@ class SkillConfig(AlgorithmConfig):
     """What one epoch is: one random H-step window of every training episode (SPiRL's and
     ReSkill's datasets have one item per episode, cropped at random), or every window once (ours;
     about episode length / stride times as many iterations per epoch)."""
+    crop_excluded_windows: Annotated[int, Field(ge=0)] = 0
+    """The random window of `window_per_episode` never starts at an episode's last this-many
+    window starts (ours: 0, every window; ReSkill: 2, its crop draws the start from
+    randint(0, len - H - 1), whose exclusive end leaves out the starts len - H - 1 and len - H)."""
+    episode_draw: Literal["each_once", "with_replacement"] = "each_once"
+    """Which episodes give an epoch's windows under `window_per_episode`: each training episode
+    once, in a shuffled order (ours, SPiRL), or as many episodes drawn uniformly with replacement
+    (ReSkill: its dataset's item ignores the index and draws a random episode)."""
+    epoch_cycles: PositiveInt = 1
+    """Passes over the training episodes per epoch (SPiRL's `epoch_cycles_train`: 10 on block
+    stacking; ReSkill: 1). Each pass draws new windows; epochs x cycles is the training length."""
     normalize_obs: bool = False
     """Standardise observations with the training split's mean and std (ours; the stats are saved
     in the model and applied inside `SkillModel`). SPiRL and ReSkill feed raw observations; on the
@@ -78,10 +91,16 @@ class SkillConfig(AlgorithmConfig):
     Gaussian NLL, 0.5·squared error summed over the segment, averaged over the batch (SPiRL)."""
     beta: NonNegativeFloat = 1e-8
     """Weight of KL(q(z|segment) ‖ N(0, I)), KL summed over latent dims (ReSkill: 1e-8)."""
+    kl_reduction: Literal["batch_mean", "batch_sum"] = "batch_mean"
+    """How the minibatch's per-segment KLs enter the loss: their mean (SPiRL, ours) or their sum
+    (ReSkill's `vae_loss`: β times the KL summed over the batch, i.e. β·batch_size per segment)."""
 
     # ---- prior -------------------------------------------------------------------------------
     prior: Literal["gaussian_mlp", "flow"] = "flow"
     """gaussian_mlp: SPiRL's MLP p(z|s_1) = N(μ(s), σ(s)); flow: ReSkill's conditional Real-NVP."""
+    prior_batch_norm: bool = False
+    """BatchNorm after each hidden layer of the Gaussian MLP prior (SPiRL: its MLPs use batch
+    normalisation; the flow never has it)."""
     prior_hidden: PositiveInt = 128
     """Width of the Gaussian MLP prior's hidden layers (SPiRL: 128)."""
     prior_layers: PositiveInt = 6
@@ -90,6 +109,11 @@ class SkillConfig(AlgorithmConfig):
     """Affine coupling layers of the flow, with alternating masks (ReSkill: 4)."""
     flow_hidden: PositiveInt = 512
     """Hidden width of each coupling's conditioner network (ReSkill: 512)."""
+    flow_coupling: Literal["reskill", "shared_net"] = "reskill"
+    """reskill: ReSkill's coupling (half split of z, halves flipped every other layer, separate
+    LeakyReLU scale and shift nets, the scale net ending in tanh so log-scale is within ±1 per
+    coupling, default init); shared_net (ours, the earlier default): one ReLU net gives both,
+    log-scale 3·tanh(raw/3) (±3), parity masks, zero-initialised last layer."""
 
     # ---- optimisation ------------------------------------------------------------------------
     optimizer: Literal["adam", "radam"] = "adam"
@@ -106,6 +130,10 @@ class SkillConfig(AlgorithmConfig):
     (ReSkill: 0.999; 1 disables it, as SPiRL)."""
     prior_lr_decay_every: PositiveInt = 500
     """Iterations between the prior's learning-rate decays (ReSkill: 500)."""
+    prior_lr_decay_clock: Literal["iterations", "batch_index"] = "iterations"
+    """What `prior_lr_decay_every` counts: the run's iterations (ours), or the batch index within
+    the epoch (ReSkill: it steps after batch i when i % 500 == 0, i restarting every epoch; with
+    fewer than 500 batches per epoch that is once per epoch, after its first batch)."""
     batch_size: Annotated[int, Field(gt=1)] = 128
     """Segments per minibatch (SPiRL and ReSkill: 128)."""
     epochs: PositiveInt = 200
@@ -136,12 +164,14 @@ PRESETS: dict[str, dict[str, Any]] = {
         "encoder_head": [],  # SPiRL: the LSTM's last step maps linearly to (μ, log σ)
         "decoder": "closed_loop",
         "decoder_hidden": [128] * 5,  # SPiRL: nz_mid 128, 5 processing layers (our reading)
-        "batch_norm": False,  # ours: SPiRL's MLPs as we read them use none
+        "batch_norm": True,  # SPiRL: `normalization: batch` is the models' default builder
         "activation": "leaky_relu",  # SPiRL: LeakyReLU in its MLP blocks
         "decoder_output": "linear",  # SPiRL: a linear Gaussian mean
         "reconstruction_loss": "gaussian_nll",  # SPiRL: Gaussian NLL = 0.5·MSE + const
-        "beta": 1e-2,  # SPiRL: 1e-2 for maze and block stacking (5e-4 for kitchen)
+        "beta": 1e-4,  # SPiRL closed-loop block stacking `hierarchical_cl`: kl_div_weight 1e-4
+        # (open-loop `hierarchical`: 1e-2; kitchen `hierarchical_cl`: 5e-4)
         "prior": "gaussian_mlp",  # SPiRL: MLP p(z | s_1), NLL of the detached posterior sample
+        "prior_batch_norm": True,  # SPiRL: the prior net is built with the same BN builder
         "prior_hidden": 128,  # SPiRL: 6 layers × 128
         "prior_layers": 6,
         "optimizer": "radam",  # SPiRL: RAdam
@@ -149,12 +179,19 @@ PRESETS: dict[str, dict[str, Any]] = {
         "prior_lr": 1e-3,
         "prior_lr_decay": 1.0,  # SPiRL: no schedule
         "batch_size": 128,  # SPiRL: batch 128
-        "epochs": 200,  # SPiRL: 200 epochs
+        "epochs": 200,  # SPiRL: train.py num_epochs 200
+        # SPiRL block stacking: epoch_cycles_train 10 (10 passes per epoch, 2,000 in all). At the
+        # reference's 40,000 episodes that is ~625,000 iterations, ~5.5 h here at the
+        # ~31 iterations/s measured on 2 threads; suites that cannot afford it set epoch_cycles: 1.
+        "epoch_cycles": 10,
     },
     # ReSkill's skill model (krishanrana/reskill `reskill/models/skill_vae.py`, `rnvp.py`).
     "reskill": {
         "horizon": 10,  # ReSkill: sub-sequences of 10 steps
         "epoch_samples": "window_per_episode",  # ReSkill: SkillsDataset len = episodes, random crop
+        "crop_excluded_windows": 2,  # ReSkill: randint(0, len - H - 1) (skill_dataloader.py)
+        "episode_draw": "with_replacement",  # ReSkill: np.random.choice over the episodes
+        "validation_fraction": 0.01,  # ReSkill: SPLIT train 0.99, val 0.01
         "normalize_obs": False,  # ReSkill: raw observations (skill_dataloader applies none)
         "latent_dim": 4,  # ReSkill: n_z 4
         "encoder_input": "state_actions",  # ReSkill: LSTM over (s, a)
@@ -168,16 +205,21 @@ PRESETS: dict[str, dict[str, Any]] = {
         "decoder_output": "tanh",  # ReSkill: Tanh output
         "reconstruction_loss": "mse",  # ReSkill: MSE + β·KL
         "beta": 1e-8,  # ReSkill: β = 1e-8
+        "kl_reduction": "batch_sum",  # ReSkill: vae_loss sums the KL over the batch
         "prior": "flow",  # ReSkill: state-conditioned Real-NVP, conditioned on the first state
         "flow_couplings": 4,  # ReSkill: 4 affine coupling layers (alternating)
         "flow_hidden": 512,  # ReSkill: hidden 512
+        "flow_coupling": "reskill",  # ReSkill: R_NVP's split, flips, separate tanh scale net
         "optimizer": "adam",  # ReSkill: Adam
         "lr": 1e-4,  # ReSkill: VAE lr 1e-4
         "prior_lr": 1e-3,  # ReSkill: prior lr 1e-3
         "prior_lr_decay": 0.999,  # ReSkill: ExponentialLR 0.999 every 500 iterations
         "prior_lr_decay_every": 500,
+        "prior_lr_decay_clock": "batch_index",  # ReSkill: `if i % 500 == 0`, i the epoch's batch
         "batch_size": 128,  # ReSkill: batch 128
-        "epochs": 200,  # ReSkill: 200 epochs
+        # ReSkill trains 200 epochs but saves at epochs 0, 50, 100, 150 (train_skill_modules.py
+        # `epoch % 50 == 0`, epoch from 0): the model it then uses is the one after 151 epochs.
+        "epochs": 151,
     },
 }
 # SPiRL v1: the open-loop LSTM decoder over actions only (clvrai/spirl `skill_prior_mdl.py`).

@@ -81,7 +81,11 @@ class GaussianMLPPrior(SkillPrior):
         super().__init__()
         self.latent_dim = cfg.latent_dim
         self.net = make_mlp(
-            obs_dim, [cfg.prior_hidden] * cfg.prior_layers, 2 * cfg.latent_dim, cfg.activation
+            obs_dim,
+            [cfg.prior_hidden] * cfg.prior_layers,
+            2 * cfg.latent_dim,
+            cfg.activation,
+            cfg.prior_batch_norm,
         )
 
     def distribution(self, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -108,8 +112,10 @@ class GaussianMLPPrior(SkillPrior):
 
 
 class AffineCoupling(nn.Module):
-    """One Real-NVP coupling: the entries where `mask` is 1 pass through and, with s, condition an
-    affine map of the others: n = z·exp(log_s) + t there, with log_s = 3·tanh(raw / 3)."""
+    """One Real-NVP coupling (ours, `flow_coupling: shared_net`): the entries where `mask` is 1
+    pass through and, with s, condition an affine map of the others through one ReLU net that
+    gives both the log-scale and the shift: n = z·exp(log_s) + t there, with
+    log_s = 3·tanh(raw / 3) (so e^±3 per coupling); the last layer starts at zero (identity)."""
 
     mask: torch.Tensor
 
@@ -149,39 +155,101 @@ class AffineCoupling(nn.Module):
         return inverse
 
 
+class HalfSplitCoupling(nn.Module):
+    """One coupling as ReSkill's `R_NVP` (`reskill/models/rnvp.py`): z splits into its first k
+    entries and the rest (the halves swap roles when `flip`); the kept half x1 and s condition two
+    separate networks, a log-scale net ending in tanh (so each coupling scales by e^±1 at most)
+    and a shift net, and the other half maps as x2 -> x2·exp(log_s) + t. Default init."""
+
+    def __init__(self, latent_dim: int, obs_dim: int, hidden: int, flip: bool) -> None:
+        super().__init__()
+        k = latent_dim // 2  # ReSkill's configs: k = d / 2
+        self.split, self.flip = k, flip
+        kept, free = (latent_dim - k, k) if flip else (k, latent_dim - k)
+        widths = [hidden, hidden]
+        self.scale_net = make_mlp(kept + obs_dim, widths, free, "leaky_relu", output="tanh")
+        self.shift_net = make_mlp(kept + obs_dim, widths, free, "leaky_relu")
+
+    def _halves(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(kept, transformed) halves of x."""
+        first, second = x[..., : self.split], x[..., self.split :]
+        return (second, first) if self.flip else (first, second)
+
+    def _join(self, kept: torch.Tensor, moved: torch.Tensor) -> torch.Tensor:
+        return torch.cat([moved, kept] if self.flip else [kept, moved], dim=-1)
+
+    def forward(self, z: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        kept, moved = self._halves(z)
+        h = torch.cat([kept, s], dim=-1)
+        log_s = self.scale_net(h)
+        return self._join(kept, moved * torch.exp(log_s) + self.shift_net(h)), log_s.sum(dim=-1)
+
+    def inverse(self, n: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+        kept, moved = self._halves(n)  # the kept half is equal in n and z
+        h = torch.cat([kept, s], dim=-1)
+        return self._join(kept, (moved - self.shift_net(h)) * torch.exp(-self.scale_net(h)))
+
+    def numpy_inverse(self) -> NumpyInverse:
+        """`inverse` in numpy."""
+        scale_net = NumpyMLP.from_torch(self.scale_net)
+        shift_net = NumpyMLP.from_torch(self.shift_net)
+        k, flip = self.split, self.flip
+
+        def inverse(n: np.ndarray, s: np.ndarray) -> np.ndarray:
+            first, second = n[..., :k], n[..., k:]
+            kept, moved = (second, first) if flip else (first, second)
+            h = np.concatenate([kept, s], axis=-1)
+            moved = (moved - shift_net(h)) * np.exp(-scale_net(h))
+            return np.concatenate([moved, kept] if flip else [kept, moved], axis=-1)
+
+        return inverse
+
+
+Coupling = AffineCoupling | HalfSplitCoupling
+
+
 class ConditionalRealNVP(SkillPrior):
-    """ReSkill's skill prior: `flow_couplings` affine couplings with alternating masks, each
-    conditioned on the state, over a standard normal base."""
+    """ReSkill's skill prior: `flow_couplings` affine couplings conditioned on the state over a
+    standard normal base. `flow_coupling` picks the coupling: `reskill` (`HalfSplitCoupling`, the
+    original's: halves flipped every other layer) or `shared_net` (`AffineCoupling`, ours:
+    parity masks alternating)."""
 
     def __init__(self, obs_dim: int, cfg: SkillConfig) -> None:
         super().__init__()
         self.latent_dim = cfg.latent_dim
-        parity = torch.arange(cfg.latent_dim) % 2
-        self.couplings = nn.ModuleList(
-            AffineCoupling(
-                cfg.latent_dim, obs_dim, cfg.flow_hidden, (parity == (i % 2)).to(torch.float32)
-            )
-            for i in range(cfg.flow_couplings)
-        )
+        couplings: list[nn.Module] = []
+        for i in range(cfg.flow_couplings):
+            if cfg.flow_coupling == "reskill":
+                couplings.append(
+                    HalfSplitCoupling(cfg.latent_dim, obs_dim, cfg.flow_hidden, flip=i % 2 == 1)
+                )
+            else:
+                parity = torch.arange(cfg.latent_dim) % 2
+                mask = (parity == (i % 2)).to(torch.float32)
+                couplings.append(AffineCoupling(cfg.latent_dim, obs_dim, cfg.flow_hidden, mask))
+        self.couplings = nn.ModuleList(couplings)
+
+    def _couplings(self) -> list[Coupling]:
+        out = []
+        for coupling in self.couplings:
+            assert isinstance(coupling, AffineCoupling | HalfSplitCoupling)
+            out.append(coupling)
+        return out
 
     def forward(self, z: torch.Tensor, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         log_det = torch.zeros(z.shape[:-1], dtype=z.dtype, device=z.device)
-        for coupling in self.couplings:
+        for coupling in self._couplings():
             z, ld = coupling(z, s)
             log_det = log_det + ld
         return z, log_det
 
     def inverse(self, n: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
-        for coupling in reversed(self.couplings):
-            assert isinstance(coupling, AffineCoupling)
+        for coupling in reversed(self._couplings()):
             n = coupling.inverse(n, s)
         return n
 
     def numpy_inverse(self) -> NumpyInverse:
-        steps = []
-        for coupling in reversed(self.couplings):
-            assert isinstance(coupling, AffineCoupling)
-            steps.append(coupling.numpy_inverse())
+        steps = [coupling.numpy_inverse() for coupling in reversed(self._couplings())]
 
         def inverse(n: np.ndarray, s: np.ndarray) -> np.ndarray:
             for step in steps:

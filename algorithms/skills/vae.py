@@ -120,7 +120,8 @@ class VAELoss:
     mse: torch.Tensor
     """Mean squared error per action entry (the comparable reconstruction error)."""
     kl: torch.Tensor
-    """KL(q ‖ N(0, I)) per segment, summed over latent dims."""
+    """KL(q ‖ N(0, I)) per segment, summed over latent dims, averaged over the batch (the loss
+    uses the batch's sum instead under `kl_reduction: batch_sum`)."""
 
 
 class SkillVAE(nn.Module):
@@ -156,8 +157,10 @@ class SkillVAE(nn.Module):
         mse = sq.mean()
         # gaussian_nll: the unit-variance Gaussian NLL without its constant
         rec = mse if self.cfg.reconstruction_loss == "mse" else 0.5 * sq.sum(dim=(1, 2)).mean()
-        kl = gaussian_kl(mean, log_std).mean()
-        return VAELoss(rec + self.cfg.beta * kl, rec, mse, kl), z
+        per_segment = gaussian_kl(mean, log_std)
+        kl = per_segment.mean()
+        kl_term = per_segment.sum() if self.cfg.kl_reduction == "batch_sum" else kl
+        return VAELoss(rec + self.cfg.beta * kl_term, rec, mse, kl), z
 
 
 def gaussian_kl(mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
