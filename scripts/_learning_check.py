@@ -31,7 +31,9 @@ def add_common_arguments(
     """The options of every learning check: skill data and epochs, budget, evaluation, seed, the
     pass margin and the work folders (the evaluation interval is added by each script)."""
     parser.add_argument("--episodes", type=int, default=episodes, help="demonstration episodes")
-    parser.add_argument("--epochs", type=int, default=200, help=epochs_help)
+    parser.add_argument(
+        "--epochs", type=int, default=None, help=f"{epochs_help} (default: the preset's)"
+    )
     parser.add_argument("--budget", type=int, default=budget, help=budget_help)
     parser.add_argument("--eval-episodes", type=int, default=10)
     parser.add_argument("--seed", type=int, default=0)
@@ -50,11 +52,12 @@ def add_common_arguments(
 
 
 def skill_overrides(args: argparse.Namespace, **overrides: Any) -> dict[str, Any]:
-    """The skill-config overrides of a learning check: `overrides` (the script's own), then
-    every `--skill-set` (its values are validated later, with the suite; a malformed item exits
-    with code 2 and says which)."""
+    """The skill-config overrides of a learning check: `overrides` (the script's own; None means
+    the preset's value), then every `--skill-set` (its values are validated later, with the
+    suite; a malformed item exits with code 2 and says which)."""
+    own = {key: value for key, value in overrides.items() if value is not None}
     try:
-        return {**overrides, **parse_overrides(args.skill_set, flag="--skill-set")}
+        return {**own, **parse_overrides(args.skill_set, flag="--skill-set")}
     except ValueError as error:
         print(error, file=sys.stderr)
         raise SystemExit(2) from None

@@ -2,8 +2,8 @@
 rise above their first evaluation on reskill/slippery_push and reskill/table_cleanup?
 
 Runs the (algorithm × task) cells through the normal harness (`python -m benchmark run`) with
-ReSkill's skill model at the reference scale (40,000 block episodes, 200 epochs of one window per
-episode; built once into the artifact store, ~20 min of data collection and ~1 h of training on
+ReSkill's skill model at the reference scale (40,000 block episodes, the preset's 151 epochs of
+one window per episode; built once into the artifact store, ~20 min of data collection and ~1 h of training on
 2 cores, and reused after) and a budget that fits under 30 minutes per run on one of two cores
 (~12 min each here), then prints each run's evaluation curve and passes a run if the mean return
 of its last three evaluations beats its step-0 return by `--margin`. With 4,000 episodes
@@ -39,7 +39,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--tasks", nargs="+", default=["reskill/slippery_push", "reskill/table_cleanup"]
     )
     parser.add_argument(
-        "--skill-lr", type=float, default=1e-4, help="skill VAE learning rate (ReSkill: 1e-4)"
+        "--skill-lr", type=float, default=None, help="skill VAE learning rate (default: ReSkill's)"
     )
     parser.add_argument(
         "--hl-steps", type=int, default=500, help="high-level steps per PPO epoch (ReSkill: 3000)"

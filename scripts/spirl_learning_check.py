@@ -1,9 +1,9 @@
 """SPiRL learning check: does SPiRL improve on the block family's data-collection task?
 
 Runs `spirl` on reskill/place_multigoal through the normal harness (`python -m benchmark run`) with
-SPiRL's skill model at the reference scale (40,000 block episodes, 200 epochs of one window per
-episode; built once into the artifact store: ~20 min of data collection and ~14 min of training
-on 2 cores, reused after) and a budget of 150k env steps (~7 min here), then prints the
+SPiRL's skill model on the reference's 40,000 block episodes (the preset's 200 epochs of 10 passes
+of one window per episode: ~5 h of training on 2 cores; `--skill-set epoch_cycles=1` trains a
+tenth of that; built once into the artifact store and reused after) and a budget of 150k env steps (~7 min here), then prints the
 evaluation curve and passes if the mean return of the last three evaluations beats step 0's by
 `--margin`. With 4,000 episodes (`--episodes 4000`) the check failed; see the README.
 
