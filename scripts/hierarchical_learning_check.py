@@ -2,11 +2,11 @@
 rise above their first evaluation on reskill/slippery_push and reskill/table_cleanup?
 
 Runs the (algorithm × task) cells through the normal harness (`python -m benchmark run`) with
-ReSkill's skill model at the reference scale (40,000 block episodes, the preset's 151 epochs of
-one window per episode; built once into the artifact store, ~20 min of data collection and ~1 h of training on
-2 cores, and reused after) and a budget that fits under 30 minutes per run on one of two cores
-(~12 min each here), then prints each run's evaluation curve and passes a run if the mean return
-of its last three evaluations beats its step-0 return by `--margin`. With 4,000 episodes
+ReSkill's skill model at the reference scale (40,000 block episodes, the preset's 151 epochs of one
+window per episode; built once into the artifact store, ~20 min of data collection and ~1 h of
+training on 2 cores, and reused after) and a budget that fits under 30 minutes per run on one of two
+cores (~12 min each here), then prints each run's evaluation curve and passes a run if the mean
+return of its last three evaluations beats its step-0 return by `--margin`. With 4,000 episodes
 (`--episodes 4000`) every run failed; see the README's "Known gaps" for the measured curves.
 
     python scripts/hierarchical_learning_check.py                 # the check (4 runs, 2 at a time)

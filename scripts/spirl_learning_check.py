@@ -2,10 +2,11 @@
 
 Runs `spirl` on reskill/place_multigoal through the normal harness (`python -m benchmark run`) with
 SPiRL's skill model on the reference's 40,000 block episodes (the preset's 200 epochs of 10 passes
-of one window per episode: ~5 h of training on 2 cores; `--skill-set epoch_cycles=1` trains a
-tenth of that; built once into the artifact store and reused after) and a budget of 150k env steps (~7 min here), then prints the
-evaluation curve and passes if the mean return of the last three evaluations beats step 0's by
-`--margin`. With 4,000 episodes (`--episodes 4000`) the check failed; see the README.
+of one window per episode: ~5 h of training on 2 cores; `--skill-set epoch_cycles=1` trains a tenth
+of that; built once into the artifact store and reused after) and a budget of 150k env steps (~7 min
+here), then prints the evaluation curve and passes if the mean return of the last three evaluations
+beats step 0's by `--margin`. With 4,000 episodes (`--episodes 4000`) the check failed; see the
+README.
 
     python scripts/spirl_learning_check.py          # the check
     python scripts/spirl_learning_check.py --episodes 12 --epochs 1 --budget 300 --margin -1
