@@ -16,6 +16,9 @@ The harness owns evaluation and checkpoints, so every algorithm is measured the 
   uninterrupted one (a test checks it for every algorithm).
 - The budget: when `ctx.done` turns true, `train` returns; stepping past the budget raises
   `BudgetExhausted`.
+- Training episodes: the harness logs every finished training episode itself (its return, length,
+  success, from the env it wraps). An algorithm may add numbers of its own to the episode's row
+  with `ctx.annotate_episode({...})` (optional; it never sees the log).
 """
 
 from __future__ import annotations
@@ -93,6 +96,14 @@ class TrainContext(Protocol):
     def log(self, metrics: Mapping[str, float]) -> None:
         """Record training diagnostics at the current env step (CSV and TensorBoard). A NaN or
         infinite value fails the run with the metric's name as the reason."""
+        ...
+
+    def annotate_episode(self, extras: Mapping[str, float]) -> None:
+        """Optional: add per-episode numbers (e.g. a mean refinement weight) to the current
+        training episode's row of the harness's episode log. Call it between the episode's
+        `reset()` and the next one (after its last step is fine); a later value for the same key
+        replaces an earlier one. Episodes cut short by the budget have no row, so their extras go.
+        The names must not be the log's own columns (step, episode, return, length, success)."""
         ...
 
 

@@ -1,9 +1,9 @@
 """Running one cell into its run folder: fresh, resumed from a checkpoint, or skipped if done.
 
 The runner knows nothing about any one algorithm. It builds the task's envs and the algorithm from
-the resolved config, hooks evaluation and checkpoints into the training env (see
-`benchmark.context`), and writes the run folder (`benchmark.store`). Launchers call `run_cell` in
-whatever process they like; it only needs the resolved config and a folder.
+the resolved config, hooks evaluation, checkpoints and the training-episode log into the training
+env (see `benchmark.context`), and writes the run folder (`benchmark.store`). Launchers call
+`run_cell` in whatever process they like; it only needs the resolved config and a folder.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from benchmark.artifacts import ArtifactStore, content_hash
 from benchmark.context import BudgetEnv, RunContext
 from benchmark.evaluation import evaluate
 from benchmark.seeding import get_rng_states, seed_everything, set_rng_states
-from benchmark.store import RunFolder, read_json, write_json
+from benchmark.store import EPISODE_COLUMNS, EpisodeLog, RunFolder, read_json, write_json
 from benchmark.tasks import TaskSpec, get_task
 
 ProgressFn = Callable[[Mapping[str, Any]], None]
@@ -128,6 +128,9 @@ class _Session:
         self.eval_env: Any = None
         self.tb: Any = None
         self.diagnostics: Any = None
+        self.episode_log = EpisodeLog(run.episodes)
+        self.finished_episode: dict[str, Any] | None = None  # the last episode's row, until reset
+        self.episode_extras: dict[str, float] = {}  # what the algorithm annotated this episode
 
     @property
     def steps(self) -> int:
@@ -163,19 +166,24 @@ class _Session:
         if checkpoint is not None:
             self._restore(checkpoint)
         self._record_provenance(provenance.collect(self.seed, run_id, str(device)))
-        self._open_logs(purge_step=self.steps if checkpoint is not None else None)
+        self._open_logs(
+            purge_step=self.steps if checkpoint is not None else None,
+            keep_episodes=self.env.episodes if checkpoint is not None else None,
+        )
         try:
             self.env.after_step = self._after_step
             self.env.before_reset = self._before_reset
+            self.env.episode_end = self._episode_end
             if checkpoint is None:
                 self.run.write_evals([])
                 self._evaluate()  # step 0: the untrained policy
-            ctx = RunContext(self.env, self.seed, device, self._log)
+            ctx = RunContext(self.env, self.seed, device, self._log, self._annotate_episode)
             self.algo.train(ctx)
             if self.env.steps < self.budget:
                 raise RuntimeError(
                     f"train() returned after {self.env.steps} of {self.budget} env steps"
                 )
+            self._write_episode()  # the last episode, if it ended at the budget
         finally:
             self._close_logs()
         last = self.evals[-1]
@@ -233,8 +241,31 @@ class _Session:
                 }
             )
 
+    def _episode_end(self, row: dict[str, Any]) -> None:
+        # Held until the next reset (or the run's end): the algorithm may still annotate it.
+        self._write_episode()
+        self.finished_episode = row
+
+    def _annotate_episode(self, extras: Mapping[str, float]) -> None:
+        clash = sorted(set(extras) & set(EPISODE_COLUMNS))
+        if clash:
+            raise ValueError(f"annotate_episode: {clash} are the episode log's own columns")
+        self.episode_extras.update(extras)
+
+    def _write_episode(self) -> None:
+        """Append the finished episode's row (with its extras) to episodes.csv."""
+        row, self.finished_episode = self.finished_episode, None
+        if row is None:
+            return
+        row = {**row, **self.episode_extras}
+        self.episode_log.append(row)
+        if self.tb is not None:
+            self.tb.add_scalar("episode/return", row["return"], row["step"])
+
     def _before_reset(self) -> None:
         assert self.env is not None
+        self._write_episode()  # before any checkpoint: the log holds every episode before it
+        self.episode_extras = {}
         steps = self.env.steps
         if self.should_stop():
             if steps > self.last_checkpoint_step:
@@ -309,8 +340,11 @@ class _Session:
         record["sessions"].append({**session, "resumed_at_step": self.steps})
         write_json(path, record)
 
-    def _open_logs(self, purge_step: int | None) -> None:
+    def _open_logs(self, purge_step: int | None, keep_episodes: int | None) -> None:
         self.diagnostics = self.run.diagnostics.open("a")
+        # A fresh run starts the episode log afresh; a resumed one keeps the episodes before its
+        # checkpoint (those after it are run again), as evals.csv and diagnostics.jsonl do.
+        self.episode_log.open(keep_episodes)
         try:
             from torch.utils.tensorboard import SummaryWriter
         except ImportError:  # tensorboard is optional
@@ -321,6 +355,7 @@ class _Session:
     def _close_logs(self) -> None:
         if self.diagnostics is not None:
             self.diagnostics.close()
+        self.episode_log.close()
         if self.tb is not None:
             self.tb.close()
 

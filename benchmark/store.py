@@ -4,6 +4,7 @@
         config.yaml        the resolved cell: algorithm and full config, task, seed, budget, eval
         provenance.json    git SHA and dirty flag, versions, Python, platform, seeds, config hash
         evals.csv          step,return,return_std,success,episode_length,wall_time (a row per eval)
+        episodes.csv       step,episode,return,length,success[,extras] (a row per training episode)
         diagnostics.jsonl  training diagnostics, one JSON object per logged step
         tb/                the same diagnostics as TensorBoard events (if tensorboard is installed)
         checkpoint.pt      the latest resume point (self-verifying: a header with its sha256)
@@ -30,6 +31,8 @@ from typing import Any
 import yaml
 
 EVAL_COLUMNS = ("step", "return", "return_std", "success", "episode_length", "wall_time")
+EPISODE_COLUMNS = ("step", "episode", "return", "length", "success")
+"""episodes.csv's leading columns; an algorithm's per-episode extras follow them, sorted by name."""
 CHECKPOINT_FORMAT = "skillbench-checkpoint/1"
 
 
@@ -92,6 +95,93 @@ def read_eval_rows(path: Path) -> list[dict[str, float]]:
         ]
 
 
+def _csv_cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return str(int(value))
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def _csv_line(values: Sequence[Any]) -> str:
+    out = io.StringIO()
+    csv.writer(out, lineterminator="\n").writerow([_csv_cell(v) for v in values])
+    return out.getvalue()
+
+
+class EpisodeLog:
+    """episodes.csv, the training-episode log: a row per finished training episode, appended.
+
+    Columns: `EPISODE_COLUMNS` (env step at the episode's end, episode index from 0, undiscounted
+    return, length in env steps, success: 1/0 if the env reports `info["success"]`, else empty),
+    then the extras an algorithm attached (`TrainContext.annotate_episode`), sorted by name,
+    empty where a row has none. Rows are appended and flushed one by one (a SIGKILL can leave at
+    most a last line without its newline); a new extra's column rewrites the file (atomically).
+    `open(keep_episodes=n)` on resume keeps the complete rows of episodes 0..n-1 only: the rows an
+    interrupted session wrote after its last checkpoint go."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self.columns: list[str] = list(EPISODE_COLUMNS)
+        self._handle: io.TextIOWrapper | None = None
+
+    def open(self, keep_episodes: int | None = None) -> None:
+        """Start the log afresh (`keep_episodes` None) or keep episodes 0..keep_episodes-1."""
+        rows: list[dict[str, str]] = []
+        if keep_episodes is not None and self.path.exists():
+            header, rows = self._read_complete()
+            self.columns = list(EPISODE_COLUMNS) + [c for c in header if c not in EPISODE_COLUMNS]
+            rows = [r for r in rows if int(r["episode"]) < keep_episodes]
+        self._rewrite(rows)
+
+    def _read_complete(self) -> tuple[list[str], list[dict[str, str]]]:
+        """The header and every row that ends with its newline (a torn last line is dropped)."""
+        text = self.path.read_text()
+        if not text.endswith("\n"):
+            text = text[: text.rfind("\n") + 1]
+        reader = csv.DictReader(io.StringIO(text))
+        rows = [r for r in reader if r.get("episode") not in (None, "")]
+        return list(reader.fieldnames or EPISODE_COLUMNS), rows
+
+    def _rewrite(self, rows: Sequence[Mapping[str, Any]]) -> None:
+        self.close()
+        lines = [_csv_line(self.columns)]
+        lines += [_csv_line([row.get(c) for c in self.columns]) for row in rows]
+        atomic_write_text(self.path, "".join(lines))
+        self._handle = self.path.open("a", newline="")
+
+    def append(self, row: Mapping[str, Any]) -> None:
+        new = sorted(k for k in row if k not in self.columns)
+        if new:  # a new extra: rewrite the rows so far under the wider header
+            self.columns = list(EPISODE_COLUMNS) + sorted(
+                {*self.columns[len(EPISODE_COLUMNS) :], *new}
+            )
+            self.close()
+            _, rows = self._read_complete()
+            self._rewrite(rows)
+        assert self._handle is not None, "EpisodeLog.append before open"
+        self._handle.write(_csv_line([row.get(c) for c in self.columns]))
+        self._handle.flush()
+
+    def close(self) -> None:
+        if self._handle is not None:
+            self._handle.close()
+            self._handle = None
+
+
+def read_episode_rows(path: Path) -> list[dict[str, float | None]]:
+    """episodes.csv as rows of numbers (`step`, `episode`, `length` ints; empty cells None)."""
+    integer = {"step", "episode", "length"}
+    with path.open(newline="") as handle:
+        return [
+            {
+                k: None if v in (None, "") else int(v) if k in integer else float(v)
+                for k, v in row.items()
+            }
+            for row in csv.DictReader(handle)
+        ]
+
+
 class RunFolder:
     """Reads and writes one run's folder."""
 
@@ -101,6 +191,7 @@ class RunFolder:
     config = property(lambda self: self.path / "config.yaml")
     provenance = property(lambda self: self.path / "provenance.json")
     evals = property(lambda self: self.path / "evals.csv")
+    episodes = property(lambda self: self.path / "episodes.csv")
     diagnostics = property(lambda self: self.path / "diagnostics.jsonl")
     tensorboard = property(lambda self: self.path / "tb")
     checkpoint = property(lambda self: self.path / "checkpoint.pt")

@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from algorithms.base import AlgorithmConfig, TrainContext
@@ -20,7 +21,7 @@ from benchmark.__main__ import main
 from benchmark.plan import expand
 from benchmark.runner import run_cell
 from benchmark.spec import load_suite
-from benchmark.store import RunFolder
+from benchmark.store import EpisodeLog, RunFolder, read_episode_rows
 from tests.conftest import RandomActingAlgorithm, small_suite, stop_after_resets
 
 REPO = Path(__file__).resolve().parent.parent
@@ -32,6 +33,11 @@ def eval_table(folder: Path) -> list[str]:
     header = lines[0].split(",")
     keep = [i for i, name in enumerate(header) if name != "wall_time"]
     return [",".join(line.split(",")[i] for i in keep) for line in lines]
+
+
+def episode_table(folder: Path) -> str:
+    """episodes.csv as text (it has no column that measures the machine)."""
+    return (folder / "episodes.csv").read_text()
 
 
 def only_run(results: Path) -> Path:
@@ -64,6 +70,8 @@ def test_same_seed_same_evaluation_rows(write_suite, tmp_path):
     first, second = only_run(tmp_path / "a"), only_run(tmp_path / "b")
     assert eval_table(first) == eval_table(second)
     assert len(eval_table(first)) == 1 + 4  # header + steps 0, 200, 400, 600
+    assert episode_table(first) == episode_table(second)
+    assert len(episode_table(first).splitlines()) == 1 + 3  # three 200-step Pendulum episodes
     # and a different seed gives different rows (the check above can fail)
     other = write_suite(small_suite(seeds=[1]), "other.yaml")
     assert main(["run", str(other), "--results", str(tmp_path / "c"), "--workers", "1"]) == 0
@@ -83,6 +91,14 @@ def test_run_folder_contents(write_suite, tmp_path):
     assert session["config_hash"] == folder.name.rsplit("-", 1)[1]
     header = run.evals.read_text().splitlines()[0].split(",")
     assert header[:4] == ["step", "return", "return_std", "success"] and "wall_time" in header
+    episodes = read_episode_rows(run.episodes)
+    assert [(r["step"], r["episode"], r["length"]) for r in episodes] == [
+        (200, 0, 200),
+        (400, 1, 200),
+        (600, 2, 200),
+    ]
+    assert all(r["success"] is None for r in episodes)  # Pendulum reports no success
+    assert all(isinstance(r["return"], float) and r["return"] < 0 for r in episodes)
     assert run.diagnostics.exists() and run.diagnostics.read_text().strip()
     assert any(run.tensorboard.iterdir())
     done = json.loads(run.done.read_text())
@@ -115,6 +131,7 @@ def test_stop_request_checkpoints_and_resume_matches(write_suite, tmp_path):
     second = run_cell(cell.resolved, folder)
     assert second.status == "done"
     assert eval_table(folder) == eval_table(full.folder)
+    assert episode_table(folder) == episode_table(full.folder)
     # the training diagnostics too (losses, α): a stricter check than the evaluation rows
     assert (folder / "diagnostics.jsonl").read_text() == (
         full.folder / "diagnostics.jsonl"
@@ -174,6 +191,8 @@ def test_sigkill_mid_run_resumes_to_identical_rows(write_suite, tmp_path):
     full = only_run(tmp_path / "full")
     assert eval_table(folder) == eval_table(full)
     assert (folder / "diagnostics.jsonl").read_text() == (full / "diagnostics.jsonl").read_text()
+    assert episode_table(folder) == episode_table(full)
+    assert len(episode_table(full).splitlines()) == 1 + 10
     sessions = json.loads((folder / "provenance.json").read_text())["sessions"]
     assert len(sessions) == 2 and sessions[1]["resumed_at_step"] >= 800
 
@@ -221,3 +240,87 @@ def test_pool_gives_the_same_rows_as_in_process(write_suite, tmp_path, workers):
     for folder in (tmp_path / "pool").iterdir():
         if folder.is_dir():
             assert eval_table(folder) == eval_table(tmp_path / "here" / folder.name)
+
+
+class AnnotatingConfig(AlgorithmConfig):
+    pass
+
+
+if "test_annotating" not in ALGORITHMS:
+
+    @register_algorithm("test_annotating")
+    class AnnotatingAlgorithm(RandomActingAlgorithm):
+        """Acts with a fixed action and annotates each episode with its last step and that
+        step's parity (from episode 1 on: the log gains the columns mid-run)."""
+
+        config_class = AnnotatingConfig
+
+        def train(self, ctx: TrainContext) -> None:  # a fixed action: rows comparable across runs
+            while not ctx.done:
+                ctx.env.reset()
+                done = False
+                while not done and not ctx.done:
+                    *_, terminated, truncated, _ = ctx.env.step(np.full(1, 0.5, np.float32))
+                    done = terminated or truncated
+                    self.on_step(ctx)
+
+        def on_step(self, ctx: TrainContext) -> None:
+            if ctx.steps > 200:
+                ctx.annotate_episode({"last_step": ctx.steps, "parity": ctx.steps % 2})
+
+
+def test_episode_extras_are_columns_and_survive_a_stop(write_suite, tmp_path):
+    suite = load_suite(write_suite(small_suite(algorithms={"test_annotating": {}}, budget=1000)))
+    [cell] = expand(suite)
+    full = run_cell(cell.resolved, tmp_path / "full" / cell.folder_name)
+    assert full.status == "done"
+    rows = read_episode_rows(full.folder / "episodes.csv")
+    assert (
+        episode_table(full.folder).splitlines()[0]
+        == "step,episode,return,length,success,last_step,parity"
+    )
+    assert rows[0]["last_step"] is None  # episode 0 was not annotated
+    assert [r["last_step"] for r in rows[1:]] == [400.0, 600.0, 800.0, 1000.0]
+
+    folder = tmp_path / "resumed" / cell.folder_name
+    assert run_cell(cell.resolved, folder, should_stop=stop_after_resets(3)).status == "interrupted"
+    assert len(read_episode_rows(folder / "episodes.csv")) == 3
+    assert run_cell(cell.resolved, folder).status == "done"
+    assert episode_table(folder) == episode_table(full.folder)
+
+
+def test_annotation_may_not_take_a_log_column(write_suite, tmp_path):
+    if "test_bad_annotation" not in ALGORITHMS:
+
+        @register_algorithm("test_bad_annotation")
+        class BadAnnotation(RandomActingAlgorithm):
+            config_class = AnnotatingConfig
+
+            def on_step(self, ctx: TrainContext) -> None:
+                ctx.annotate_episode({"return": 1.0})
+
+    suite = load_suite(write_suite(small_suite(algorithms={"test_bad_annotation": {}})))
+    [cell] = expand(suite)
+    result = run_cell(cell.resolved, tmp_path / cell.folder_name)
+    assert result.status == "failed" and "own columns" in result.reason
+
+
+def test_episode_log_resume_drops_rows_after_the_checkpoint_and_a_torn_line(tmp_path):
+    path = tmp_path / "episodes.csv"
+    log = EpisodeLog(path)
+    log.open()
+    for i in range(4):
+        log.append({"step": 10 * (i + 1), "episode": i, "return": 0.5 * i, "length": 10})
+    log.close()
+    with path.open("a") as handle:
+        handle.write("50,4,0.")  # a SIGKILL in the middle of a row
+    resumed = EpisodeLog(path)
+    resumed.open(keep_episodes=2)
+    resumed.append({"step": 30, "episode": 2, "return": 9.0, "length": 10, "success": True})
+    resumed.close()
+    assert path.read_text().splitlines() == [
+        "step,episode,return,length,success",
+        "10,0,0.0,10,",
+        "20,1,0.5,10,",
+        "30,2,9.0,10,1",
+    ]

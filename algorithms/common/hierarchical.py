@@ -360,7 +360,7 @@ class HierarchicalPPO(Algorithm):
         while not ctx.done:
             # Checkpoints happen here; every loop local below starts afresh at reset.
             obs, _ = ctx.env.reset()
-            end = RUNNING
+            end, first_row = RUNNING, self.rollout.num_steps  # the episode's first step's row
             while end == RUNNING and not ctx.done:
                 n, log_prob, z = self.choose_skill(obs)
                 skill_obs, skill_start = obs, ctx.steps
@@ -398,6 +398,9 @@ class HierarchicalPPO(Algorithm):
                     "next_obs": obs,
                 }
                 self.rollout.add_skill(skill, steps)
+            if end != RUNNING:  # the episode's mean refinement weight, for the episode log
+                weights = self.rollout.steps["weight"][first_row:]
+                ctx.annotate_episode({"mean_weight": float(np.mean(weights))})
             if end != RUNNING and self.rollout.num_skills >= cfg.hl_steps_per_epoch:
                 self.update(ctx)
                 self.refresh_numpy_copies()
