@@ -41,7 +41,7 @@ def test_registered_metadata(name: str) -> None:
     spec = get_task(name)
     cls = TASK_CLASSES[name]
     assert spec.horizon == cls.horizon
-    assert spec.version == "1"
+    assert spec.version == ("2" if name == "reskill/complex_hook" else "1")
     assert spec.data_family == ("hook" if "hook" in name else "blocks")
     assert spec.score is not None and spec.score.kind == "return"
     low, high = {"reskill/hook": (-100.0, 0.0)}.get(name, (0.0, float(cls.horizon)))
@@ -310,6 +310,24 @@ def test_tray_geometry_and_sensor() -> None:
     assert m.sensor("force_sensor").objid[0] == m.site("tray_sensor").id
     # the base's own weight, as the reward's threshold assumes
     assert env.tray_force()[2] == pytest.approx(2000 * 9.81, rel=1e-6)
+
+
+def test_complex_hook_keeps_the_settled_orientation_unless_random_yaw() -> None:
+    def yaws(env: envs.ComplexHookEnv) -> list[float]:
+        out = []
+        for seed in range(6):
+            env.reset(seed=seed)
+            adr = env._object_qadr[0]
+            w, x, y, z = env.data.qpos[adr + 3 : adr + 7]
+            assert x == 0.0 and y == 0.0  # upright either way
+            out.append(2 * math.atan2(z, w))
+        return out
+
+    default = env_for("reskill/complex_hook")
+    assert isinstance(default, envs.ComplexHookEnv) and not default.random_yaw
+    assert yaws(default) == [0.0] * 6  # as the original's _reset_sim: orientation untouched
+    random = yaws(envs.ComplexHookEnv(random_yaw=True))
+    assert len(set(random)) == 6 and all(-math.pi <= v <= math.pi for v in random)
 
 
 def test_complex_hook_table_and_goal() -> None:

@@ -3,7 +3,11 @@
 Every env: 4-d action in [-1, 1]; a flat float32 observation (observation + goal, the agent's view
 in
 ReSkill's scripts); `terminated` is always False and `truncated` becomes True at the horizon;
-`info["success"]` says whether the step's success condition held.
+`info["success"]` says whether the step's success condition held: here always the condition the
+reward pays for. The original's `info["is_success"]` is its `_is_success` instead (block tasks:
+every block's 3-d distance to its goal at most `DISTANCE_THRESHOLD` = 4 cm, fetch_stack_env.py
+and envs.py; hook tasks: gym's 3-d distance under 5 cm), which on some tasks measures something
+else than the reward; each task's docstring says how its success differs.
 """
 
 from __future__ import annotations
@@ -96,7 +100,11 @@ class PlaceMultiGoalEnv(_OneBlockEnv):
     """Data collection for the block family (ReSkill's `FetchPlaceMultiGoal-v0`): one block, a
     random goal
     on the table; reward 1 while the block's xy is within 3 cm of the goal. Horizon 50, 20
-    substeps."""
+    substeps.
+
+    Success vs the original: ours is the reward's condition (xy within 3 cm); the original's
+    `_is_success` is the block's 3-d distance to the goal ≤ 4 cm (the goal's z is the block's
+    resting height, so it is ~4 cm in xy for a block on the table: a slightly wider region)."""
 
     scene = "place.xml"
     horizon = 50
@@ -110,7 +118,10 @@ class SlipperyPushEnv(_OneBlockEnv):
     blocked closed;
     every geom's friction is (0.25, 5e-3, 1e-4) (set after setup, as the original does). Reward as
     Place.
-    Horizon 50 (ReSkill trains with 50 steps per episode; its gym registration says 100)."""
+    Horizon 50 (ReSkill trains with 50 steps per episode; its gym registration says 100).
+
+    Success vs the original: ours is the reward's condition (xy within 3 cm of the fixed goal);
+    the original's `_is_success` is the block's 3-d distance to that goal ≤ 4 cm."""
 
     scene = "slippery_push.xml"
     horizon = 50
@@ -131,7 +142,12 @@ class TableCleanupEnv(_OneBlockEnv):
     gripper away. Reward clip(exp(10·gripper_z − 5), 0, 1) while the block is in the tray region
     x ∈ (1.30, 1.50), y ∈ (0.96, 1.16) and the tray base's force sensor reads z > 19625 N; success
     is that
-    condition. The goal in the observation is fixed (1.416, 1.075, 0.425)."""
+    condition. The goal in the observation is fixed (1.416, 1.075, 0.425).
+
+    Success vs the original: ours is the reward's condition (block in the tray region, sensor
+    above threshold, whatever the gripper's height); the original's `_is_success` is the block's
+    3-d distance to the fixed goal (1.416, 1.075, 0.4245) ≤ 4 cm, a smaller region inside the
+    tray that ignores the sensor."""
 
     scene = "table_cleanup.xml"
     horizon = 50
@@ -181,6 +197,13 @@ class PyramidStackEnv(FetchEnv):
     non-zero while the stack still moves and falls below 1e-7 within a few steps once it rests, so a
     settled stack earns 0.75. Both blocks start at z = 0.425 as in the original (the blue one
     1 cm into the table, from which the contact lifts it in the first step).
+
+    Success vs the original: ours is the stacking condition above (red within 4 cm in xy of the
+    blue block, z in range). The original's `_is_success` compares each block's position with
+    the two random table goals its `_sample_goal` draws (`use_fixed_goal=False`), which nothing
+    else uses (the reward looks at the blue block): both blocks within 4 cm (3-d) of those goals,
+    unrelated to stacking. We draw those goals too (to keep the blocks' start positions as the
+    original's) but judge success by the stack.
     """
 
     scene = "pyramid_stack.xml"
@@ -251,7 +274,8 @@ class HookEnv(FetchEnv):
     at
     (1.65, 0.75, 0.42). Horizon 100, 20 substeps. Reward gym's sparse −(d > 0.05) with d the
     block's 3-d
-    distance to the goal (0 at the goal, −1 elsewhere); success d ≤ 0.05.
+    distance to the goal (0 at the goal, −1 elsewhere); success d ≤ 0.05 (the reward's condition;
+    the original's gym `_is_success` is d < 0.05, different only at exactly 5 cm).
 
     Observation (gym's FetchEnv layout, then the hook, then the goal):
     ```
@@ -349,6 +373,17 @@ class ComplexHookEnv(HookEnv):
     (MuJoCo's bad-qacc warning, the counterpart of mujoco_py's exception) the step returns the
     episode's
     first observation as the backup observation, reward 0 and no success. Horizon 100, 20 substeps.
+
+    The object's orientation: the original's `_reset_sim` (complex_hook_env.py) restores the
+    state saved after setup and moves only the object's x and y, so every episode starts with the
+    object in its settled orientation; here it starts upright with yaw 0 (the primitive's settled
+    pose). `random_yaw=True` (ours, off by default; not the original) draws a yaw uniformly in
+    [-π, π) per episode instead.
+
+    Success vs the original: the original's `info["is_success"]` is gym's `_is_success`, the
+    block's 3-d distance to the goal < 0.05 (0.0 after a simulator failure); here
+    `info["success"]` is the reward's condition, distance ≤ 0.05 (they differ only at exactly
+    5 cm), and False after a divergence.
     """
 
     scene = "complex_hook.xml"
@@ -361,8 +396,10 @@ class ComplexHookEnv(HookEnv):
     table_top = 0.4
     table_centre = (1.65, 0.75)
 
-    def __init__(self) -> None:
+    def __init__(self, random_yaw: bool = False) -> None:
         super().__init__()
+        self.random_yaw = random_yaw
+        """Draw the object's yaw per episode (ours; the original keeps its settled orientation)."""
         m = self.model
         self._obj_gid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "object0")
         self._obj_bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object0")
@@ -444,7 +481,7 @@ class ComplexHookEnv(HookEnv):
 
     def _reset_task(self, rng: np.random.Generator) -> None:
         super()._reset_task(rng)
-        yaw = rng.uniform(-math.pi, math.pi)
+        yaw = rng.uniform(-math.pi, math.pi) if self.random_yaw else 0.0
         adr = self._object_qadr[0]
         self._qpos[adr + 2] = self.table_top + self._obj_half_height
         self._qpos[adr + 3 : adr + 7] = (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))

@@ -10,6 +10,8 @@ from benchmark.tasks import Reference, Score, TaskSpec, register_task
 from benchmark.tasks.reskill import envs
 
 VERSION = "1"
+"""The version of every ReSkill task unless its spec gives its own (the data-collection tasks'
+version enters the dataset keys)."""
 _SOURCE = "reward bound × horizon (the reward is paid every step its condition holds)"
 _RESKILL = "ReSkill (Rana et al., CoRL 2022)"
 
@@ -28,6 +30,7 @@ def _spec(
     family: str,
     score: Score,
     references: tuple[Reference, ...] = (),
+    version: str = VERSION,
 ) -> TaskSpec:
     doc = (cls.__doc__ or "").strip()
     return TaskSpec(
@@ -38,7 +41,7 @@ def _spec(
         description=doc,
         data_family=family,
         references=references,
-        version=VERSION,
+        version=version,
     )
 
 
@@ -83,7 +86,15 @@ register_task(
     )
 )
 register_task(
-    _spec("complex_hook", envs.ComplexHookEnv, "hook", Score("return", 0.0, 100.0, source=_SOURCE))
+    _spec(
+        "complex_hook",
+        envs.ComplexHookEnv,
+        "hook",
+        Score("return", 0.0, 100.0, source=_SOURCE),
+        # 2: the object keeps its settled orientation (yaw 0) as in the original; version 1 drew
+        # a random yaw per episode (now `ComplexHookEnv(random_yaw=True)`, not registered)
+        version="2",
+    )
 )
 register_task(
     _spec(
