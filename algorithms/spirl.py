@@ -1,29 +1,45 @@
 """SPiRL: skill-prior RL (Pertsch et al., CoRL 2020), on the shared skill stage and the SAC core.
 
-Facts from `shared/reference/algorithms.md`, "SPiRL" (clvrai/spirl `spirl/rl/agents/
-prior_sac_agent.py`, `rl/policies/prior_policies.py`); every config field names its source, and
-"ours" marks a choice the reference does not make. No code is taken from SPiRL's repository.
+Facts from `shared/reference/algorithms.md`, "SPiRL", and closed-loop SPiRL's RL code (clvrai/spirl
+`spirl/rl/train.py`, `rl/components/sampler.py`, `rl/components/agent.py`, `rl/agents/ac_agent.py`,
+`rl/agents/prior_sac_agent.py`, `rl/policies/prior_policies.py`, `configs/hrl/block_stacking/
+spirl_cl/conf.py`); every config field names its source, and "ours" marks a choice the reference
+does not make. No code is taken from SPiRL's repository.
 
 - The high level (HL) is a SAC over the skill latent z that acts at every episode start and then
   every H env steps; the skill is run by the frozen closed-loop decoder a_t = decoder(s_t, z).
-  An HL transition is (s, z, R, s', terminated) with R the undiscounted sum of the (up to) H env
-  rewards; a skill cut short by the episode's end is stored with its shorter sum.
+  An HL transition is (s, z, R, s', terminated) with s the state z was chosen in, s' the state the
+  next skill is chosen in, and R the undiscounted sum of the (up to) H env rewards; a skill cut
+  short by the episode's end is stored with its shorter sum. (SPiRL's sampler stores s and s' one
+  env step late, s_{kH+1} and s_{(k+1)H+1}, except at an episode's first skill; we do not.)
+- A time-limit end is stored as terminal by default (`timeout_as_terminal`), as SPiRL's sampler
+  does; `timeout_as_terminal=False` bootstraps through it (the correct MDP treatment).
 - The HL policy is a Gaussian over a pre-tanh u with z = z_scale·tanh(u) (z_scale = 2), whose
-  network is a copy of the skill prior's MLP (the same architecture and initial weights).
+  network is a copy of the skill prior's MLP (the same architecture and initial weights). BatchNorm
+  layers in that copy stay in eval mode (running statistics frozen), as SPiRL's prior-initialised
+  policy runs them (`no_batchnorm_update`: "BN updates harm the initialized policy").
 - In place of SAC's entropy term: policy loss −min(Q1, Q2) + α·KL(π(u|s) ‖ p(u|s)), target value
   min Q̄(s', z') − α·KL(π(·|s') ‖ p(·|s')); the KL is a Monte-Carlo estimate over 10 samples of the
   pre-tanh Gaussian (the prior, a Gaussian over z, is evaluated at u: the reference's quirk),
   clamped to ±100. α = exp(log α) starts at 1 and is tuned toward a target divergence δ with the
-  loss −log α·(KL − δ) (α grows while KL > δ).
-- Warm-up: the first `warmup_steps` env steps act with z = z_scale·tanh(u), u ~ p(u|s), and do not
-  update; afterwards `updates_per_hl_step` (1) gradient steps follow every stored HL transition.
-  All budgets (warm-up included) count env steps, as the harness does.
+  loss −log α·(KL − δ) (α grows while KL > δ; SPiRL's α·(δ − KL) has the same gradient sign in
+  log α, scaled by α).
+- Warm-up: the first `warmup_hl_steps` HL transitions (SPiRL: 5e3, which its hierarchical sampler
+  counts in HL transitions, so about 5e4 env steps at H = 10) act with z = z_scale·tanh(u),
+  u ~ p(u|s), and no update happens before their end; afterwards `updates_per_hl_step` (1)
+  gradient steps follow every stored HL transition. The run's budget counts env steps, warm-up
+  included (the harness's rule; SPiRL leaves the warm-up out of its step count).
+- Evaluation samples the HL policy (`eval_mode="stochastic"`), as SPiRL's evaluation rollouts do,
+  with noise from a generator seeded by the run's seed and the episode's index within the
+  evaluation, so reruns and resumed runs give the same evaluation rows.
 
 The update is `algorithms.common.sac_core.SACCore` with `compute_target` and `actor_loss`
-overridden (`SPiRLCore`). The α loss of the core, −log α·(log π + target_entropy), becomes SPiRL's
-when `actor_loss` returns the KL in place of log π and target_entropy = −δ. The training loop
-follows the harness's checkpoint-at-reset rule (see `algorithms.base`): its locals (the current
-observation, skill, its start state, reward sum and step count) all start afresh at `reset()`.
+overridden (`SPiRLCore`), and its critics rebuilt as SPiRL's (LeakyReLU, Xavier-normal init). The
+α loss of the core, −log α·(log π + target_entropy), becomes SPiRL's when `actor_loss` returns the
+KL in place of log π and target_entropy = −δ. The training loop follows the harness's
+checkpoint-at-reset rule (see `algorithms.base`): its locals (the current observation, skill, its
+start state, reward sum and step count) all start afresh at `reset()`; the count of stored HL
+transitions (the warm-up's clock) is in `state_dict()`.
 """
 
 from __future__ import annotations
@@ -31,7 +47,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Mapping
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, Self
 
 import gymnasium as gym
 import numpy as np
@@ -40,7 +56,12 @@ from pydantic import Field
 from torch import nn
 
 from algorithms.base import Algorithm, AlgorithmConfig, PositiveFloat, PositiveInt, TrainContext
-from algorithms.common.networks import SquashedGaussianPolicy
+from algorithms.common.networks import (
+    EnsembleLinear,
+    QEnsemble,
+    SquashedGaussianPolicy,
+    relu_inplace,
+)
 from algorithms.common.replay import Batch, ReplayBuffer
 from algorithms.common.sac_core import SACCore, _adam
 from algorithms.registry import register_algorithm
@@ -50,52 +71,67 @@ from algorithms.skills.priors import GaussianMLPPrior
 
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 
+_BATCH_NORM = (nn.BatchNorm1d, nn.BatchNorm2d, nn.BatchNorm3d)
+
+_EVAL_NOISE_STREAM = 3
+"""Spawn-key slot of the evaluation noise: training uses SeedSequence(seed).spawn(3), slots 0-2."""
+
 
 class SPiRLConfig(AlgorithmConfig):
-    """Hyper-parameters of SPiRL (the high-level SAC with a KL to the skill prior)."""
+    """Hyper-parameters of SPiRL (the high-level SAC with a KL to the skill prior). Citations are
+    clvrai/spirl files; "cl conf" is `configs/hrl/block_stacking/spirl_cl/conf.py`, the closed-loop
+    block-stacking run our block tasks follow."""
 
     skills: SkillSelection = Field(default_factory=lambda: SkillSelection(preset="spirl"))
     """The skill model: preset + overrides (SPiRL: its closed-loop model, preset `spirl`)."""
     gamma: Annotated[float, Field(gt=0, le=1)] = 0.99
-    """Discount per high-level step, not γ^H (SPiRL: 0.99)."""
+    """Discount per high-level step, not γ^H (SPiRL: 0.99, rl/components/agent.py:32)."""
     tau: Annotated[float, Field(gt=0, le=1)] = 5e-3
-    """Polyak coefficient of the target critics, per update (SPiRL: 5e-3)."""
+    """Polyak coefficient of the target critics, every update (SPiRL: 5e-3, agent.py:38)."""
     batch_size: PositiveInt = 256
-    """HL transitions per minibatch (SPiRL: 256)."""
-    buffer_size: PositiveInt = 1_000_000
-    """Replay capacity in HL transitions (ours: SAC's 1e6; the reference lists none)."""
-    warmup_steps: Annotated[int, Field(ge=0)] = 5000
-    """Env steps at the start that act with prior samples and do not update (SPiRL: 5e3)."""
+    """HL transitions per minibatch (SPiRL: 256, cl conf:51)."""
+    buffer_size: PositiveInt = 100_000
+    """Replay capacity in HL transitions (SPiRL: 1e5, cl conf:38; kitchen: the 1e6 default)."""
+    warmup_hl_steps: Annotated[int, Field(ge=0)] = 5000
+    """HL transitions of prior samples before any update (SPiRL: 5e3 HL, cl conf:31, sampler.py)."""
+    timeout_as_terminal: bool = True
+    """Time limits stored as terminal (SPiRL, sampler.py:197-201); False: bootstrap (true MDP)."""
+    eval_mode: Literal["stochastic", "deterministic"] = "stochastic"
+    """Evaluation skills: seeded HL samples (SPiRL: ac_agent.py:28-36) or the mean (ours, SAC's)."""
     policy_lr: PositiveFloat = 3e-4
-    """Adam learning rate of the HL policy (SPiRL: 3e-4)."""
+    """Adam learning rate of the HL policy (SPiRL: 3e-4, ac_agent.py:24)."""
     q_lr: PositiveFloat = 3e-4
-    """Adam learning rate of the critics (SPiRL: 3e-4)."""
+    """Adam learning rate of the critics (SPiRL: 3e-4, ac_agent.py:101)."""
     alpha_lr: PositiveFloat = 3e-4
-    """Adam learning rate of log α (SPiRL: 3e-4, its one lr)."""
-    critic_hidden_sizes: Annotated[tuple[PositiveInt, ...], Field(min_length=1)] = (256, 256)
-    """Hidden widths of each critic, ReLU (SPiRL: 2×256; 5×256 for kitchen)."""
+    """Adam learning rate of log α (SPiRL: 3e-4, ac_agent.py:102)."""
+    critic_hidden_sizes: Annotated[tuple[PositiveInt, ...], Field(min_length=1)] = (256, 256, 256)
+    """Critic hidden widths (SPiRL: n_layers 2, i.e. 3 × 256, cl conf:114-115; kitchen 6 × 256)."""
+    critic_activation: Literal["leaky_relu", "relu"] = "leaky_relu"
+    """Critic activation (SPiRL: LeakyReLU(0.2), modules/layers.py:47); relu: our SAC's."""
+    critic_init: Literal["xavier_normal", "uniform"] = "xavier_normal"
+    """Critic init (SPiRL: Xavier-normal, zero bias, layers.py:10-14); uniform: our SAC's."""
     alpha: PositiveFloat = 1.0
-    """KL coefficient α: initial value, or fixed value without autotune (SPiRL: starts at 1)."""
+    """KL coefficient α: initial value, or fixed without autotune (SPiRL: 1, ac_agent.py:85)."""
     autotune: bool = True
-    """Tune α toward `target_divergence` (SPiRL: on)."""
+    """Tune α toward `target_divergence` (SPiRL: on, fixed_alpha None, ac_agent.py:103)."""
     target_divergence: PositiveFloat = 5.0
-    """δ, the KL that α is tuned toward (SPiRL: 5 for kitchen and block stacking, 1 for maze)."""
+    """δ, the constant KL target of α (SPiRL: td_schedule_params p=5, cl conf:127; 1 for maze)."""
     kl_estimator: Literal["monte_carlo", "analytic"] = "monte_carlo"
-    """KL(π ‖ p) estimate: Monte-Carlo on the pre-tanh Gaussian (SPiRL) or the closed form."""
+    """KL(π ‖ p): Monte-Carlo on the pre-tanh Gaussian (SPiRL, prior_policies.py:107) or exact."""
     kl_samples: PositiveInt = 10
-    """Samples of the Monte-Carlo KL estimate (SPiRL: 10)."""
+    """Samples of the Monte-Carlo KL estimate (SPiRL: 10, prior_policies.py:108)."""
     kl_clamp: PositiveFloat = 100.0
-    """The KL estimate of each state is clamped to ±this (SPiRL: 100)."""
+    """The KL estimate of each state is clamped to ±this (SPiRL: 100, prior_policies.py:70)."""
     z_scale: PositiveFloat = 2.0
-    """z = z_scale·tanh(u): the HL action box is ±z_scale (SPiRL: 2)."""
+    """z = z_scale·tanh(u), the HL action box ±z_scale (SPiRL: max_action_range 2, cl conf:103)."""
     init_policy_from_prior: bool = True
-    """Start the HL policy network from the prior's weights (SPiRL: yes); else re-initialise it."""
+    """Init the HL policy as the prior (SPiRL, prior_policies.py:37-47); else re-initialise it."""
     log_std_bounds: tuple[float, float] = (-10.0, 2.0)
     """Clamp of the HL policy's pre-tanh log-std (ours: the same as the skill prior's)."""
     updates_per_hl_step: PositiveInt = 1
-    """Gradient steps per stored HL transition after warm-up (SPiRL: 1, our reading of it)."""
-    clip_actions: bool = True
-    """Clip the decoder's actions to the action box (ours; the envs clip to it too)."""
+    """Gradient steps per HL transition after warm-up (SPiRL: 1, train.py:134, agent.py:37)."""
+    action_squash: Literal["clip", "tanh", "none"] = "clip"
+    """Decoder output -> env action: clip to the box (ours), tanh (SPiRL: policy.py:42) or none."""
     log_interval: PositiveInt = 100
     """Log training diagnostics every this many updates (ours)."""
 
@@ -138,7 +174,12 @@ class PriorInitPolicy(SquashedGaussianPolicy):
     (raw observations in, normalised with the skill model's statistics as the prior's are).
 
     A `SquashedGaussianPolicy` (as SAC's actor: `sample`, `sample_action`, `deterministic`), so
-    `SACCore` uses it as its actor, plus `sample_with_distribution` for the KL."""
+    `SACCore` uses it as its actor, plus `sample_with_distribution` for the KL.
+
+    BatchNorm layers of the copied MLP (if the prior has any) stay in eval mode whatever `train()`
+    says: they normalise with the prior's running statistics, which never change (SPiRL runs its
+    prior-initialised policy under `no_batchnorm_update`, prior_policies.py:33-35); their affine
+    weights are trained with the rest."""
 
     obs_mean: torch.Tensor
     obs_std: torch.Tensor
@@ -157,14 +198,23 @@ class PriorInitPolicy(SquashedGaussianPolicy):
         self.net = copy.deepcopy(prior.net).requires_grad_(True)
         if not from_prior:
             for module in self.net.modules():
-                if isinstance(module, nn.Linear):
-                    module.reset_parameters()
+                if isinstance(module, (nn.Linear, *_BATCH_NORM)):
+                    module.reset_parameters()  # BatchNorm: also its running statistics
         self.log_std_min, self.log_std_max = log_std_bounds
         n_z = skills.latent_dim
         self.register_buffer("obs_mean", skills.obs_mean.detach().clone())
         self.register_buffer("obs_std", skills.obs_std.detach().clone())
         self.register_buffer("center", torch.zeros(n_z))
         self.register_buffer("scale", torch.full((n_z,), float(z_scale)))
+        self.train()
+
+    def train(self, mode: bool = True) -> Self:
+        """`nn.Module.train`, except that BatchNorm layers always stay in eval mode."""
+        super().train(mode)
+        for module in self.modules():
+            if isinstance(module, _BATCH_NORM):
+                module.eval()
+        return self
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The pre-tanh Gaussian's mean and clamped log-std."""
@@ -179,6 +229,25 @@ class PriorInitPolicy(SquashedGaussianPolicy):
         noise = torch.randn(mean.shape, generator=generator, device=mean.device, dtype=mean.dtype)
         z = torch.tanh(torch.addcmul(mean, log_std.exp(), noise)) * self.scale
         return z, mean, log_std
+
+
+def _leaky_relu() -> nn.Module:
+    """LeakyReLU(0.2) in place (SPiRL's MLP blocks; in place is safe after a linear layer)."""
+    return nn.LeakyReLU(0.2, inplace=True)
+
+
+def build_critic(obs_dim: int, n_z: int, config: SPiRLConfig) -> QEnsemble:
+    """Twin critics Q(s, z) with the config's widths, activation and init (torch's global RNG)."""
+    activation = _leaky_relu if config.critic_activation == "leaky_relu" else relu_inplace
+    critic = QEnsemble(obs_dim, n_z, config.critic_hidden_sizes, 2, activation)
+    if config.critic_init == "xavier_normal":
+        with torch.no_grad():
+            for layer in critic.layers:
+                assert isinstance(layer, EnsembleLinear)
+                std = math.sqrt(2.0 / (layer.in_dim + layer.out_dim))
+                layer.weight.normal_(0.0, std)
+                layer.bias.zero_()
+    return critic
 
 
 class SPiRLCore(SACCore):
@@ -223,6 +292,12 @@ class SPiRLCore(SACCore):
             skills, config.z_scale, config.log_std_bounds, config.init_policy_from_prior
         ).to(self.device)
         self.actor_optimizer = _adam(list(self.actor.parameters()), config.policy_lr, self.device)
+        # SPiRL's critics (LeakyReLU(0.2), Xavier-normal weights) replace the core's.
+        self.critic = build_critic(obs_dim, n_z, config).to(self.device)
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self.critic_optimizer = _adam(list(self.critic.parameters()), config.q_lr, self.device)
+        self._critic_params = list(self.critic.parameters())
+        self._target_params = list(self.critic_target.parameters())
 
     def prior_distribution(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(μ, log σ) of the frozen skill prior p(·|s)."""
@@ -269,37 +344,68 @@ class SPiRLCore(SACCore):
         return info
 
 
+def eval_noise_seed(seed: int, episode: int) -> int:
+    """The seed of the HL policy noise in evaluation episode `episode` (0-based, counted by the
+    policy's resets) of a run with seed `seed`: independent of every training stream."""
+    sequence = np.random.SeedSequence(seed, spawn_key=(_EVAL_NOISE_STREAM, episode))
+    return int(sequence.generate_state(1)[0])
+
+
 class HierarchicalPolicy:
-    """Deterministic SPiRL policy: the HL mean skill at the episode start and every H steps, the
-    decoder's action in between. `reset()` drops the current skill."""
+    """The SPiRL policy: an HL skill at the episode start and every H steps, the decoder's action
+    in between. The skill is the HL mean (deterministic) or, with `noise_seed`, a policy sample
+    whose noise restarts at every `reset()` from `eval_noise_seed(noise_seed, resets so far)`:
+    episode i of every evaluation draws the same noise, whatever ran before (as the harness gives
+    episode i the same start state). `reset()` also drops the current skill."""
 
     def __init__(
         self,
         actor: PriorInitPolicy,
         skills: SkillModel,
-        action_low: np.ndarray | None,
-        action_high: np.ndarray | None,
+        action_map: Literal["clip", "tanh", "none"],
+        action_low: np.ndarray,
+        action_high: np.ndarray,
         device: torch.device,
+        noise_seed: int | None = None,
     ) -> None:
         self.actor, self.skills, self.device = actor, skills, device
-        self.low, self.high = action_low, action_high
+        self.action_map, self.low, self.high = action_map, action_low, action_high
         self.horizon = skills.horizon
+        self.noise_seed = noise_seed
+        self.generator: torch.Generator | None = None
+        if noise_seed is not None:
+            self.generator = torch.Generator(device).manual_seed(eval_noise_seed(noise_seed, 0))
+        self.resets = 0
         self.z: torch.Tensor | None = None
         self.t = 0
 
     def reset(self) -> None:
         self.z, self.t = None, 0
+        if self.generator is not None and self.noise_seed is not None:
+            self.generator.manual_seed(eval_noise_seed(self.noise_seed, self.resets))
+        self.resets += 1
 
     @torch.no_grad()
     def act(self, obs: np.ndarray) -> np.ndarray:
         x = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
         if self.z is None or self.t % self.horizon == 0:
-            self.z = self.actor.deterministic(x)
+            if self.generator is None:
+                self.z = self.actor.deterministic(x)
+            else:
+                self.z = self.actor.sample_action(x, self.generator)
         self.t += 1
-        action = self.skills.decode(x, self.z)[0].cpu().numpy()
-        if self.low is not None and self.high is not None:
-            action = np.clip(action, self.low, self.high)
-        return action
+        action = self.skills.decode(x, self.z)[0]
+        return map_action(action, self.action_map, self.low, self.high)
+
+
+def map_action(
+    action: torch.Tensor, how: Literal["clip", "tanh", "none"], low: np.ndarray, high: np.ndarray
+) -> np.ndarray:
+    """The decoder's output as the env action: clipped to [low, high], tanh-squashed, or as is."""
+    if how == "tanh":
+        return torch.tanh(action).cpu().numpy()
+    out = action.cpu().numpy()
+    return np.clip(out, low, high) if how == "clip" else out
 
 
 _BLOCK_TASKS = ("table_cleanup", "slippery_push", "pyramid_stack", "place_multigoal")
@@ -347,14 +453,23 @@ class SPiRL(Algorithm):
         self.replay = ReplayBuffer(
             obs_dim, self.skill_model.latent_dim, config.buffer_size, rng=self.rng
         )
+        self.hl_transitions = 0
+        """HL transitions stored so far (the warm-up's clock; in `state_dict`)."""
 
     # -- acting --------------------------------------------------------------------------------
 
+    @property
+    def warming_up(self) -> bool:
+        """Whether fewer than `warmup_hl_steps` HL transitions are stored yet."""
+        return self.hl_transitions < self.config.warmup_hl_steps
+
     @torch.no_grad()
     def choose_skill(self, obs: np.ndarray, ctx: TrainContext) -> np.ndarray:
-        """The HL action z for `obs`: squashed prior sample during warm-up, else a policy sample."""
+        """The HL action z for `obs`: a squashed prior sample while warming up (SPiRL's warm-up
+        samples its prior-initialised policy, not yet updated: the same distribution), else a
+        policy sample."""
         x = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
-        if ctx.steps < self.config.warmup_steps:
+        if self.warming_up:
             u = self.skill_model.prior_sample(x, self.core.generator)
             z = torch.tanh(u) * self.config.z_scale
         else:
@@ -366,10 +481,8 @@ class SPiRL(Algorithm):
         """The frozen decoder's env action for (s, z)."""
         x = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
         zt = torch.as_tensor(z, dtype=torch.float32, device=self.device).unsqueeze(0)
-        action = self.skill_model.decode(x, zt)[0].cpu().numpy()
-        if self.config.clip_actions:
-            action = np.clip(action, self.action_low, self.action_high)
-        return action
+        action = self.skill_model.decode(x, zt)[0]
+        return map_action(action, self.config.action_squash, self.action_low, self.action_high)
 
     # -- training ------------------------------------------------------------------------------
 
@@ -382,18 +495,22 @@ class SPiRL(Algorithm):
             while not (episode_over or ctx.done):
                 # The high level acts: at the episode start and after every H env steps.
                 skill_obs, z = obs, self.choose_skill(obs, ctx)
-                skill_return, skill_steps, terminated = 0.0, 0, False
+                skill_return, skill_steps, terminated, truncated = 0.0, 0, False, False
                 while skill_steps < self.horizon and not (episode_over or ctx.done):
                     obs, reward, term, trunc, _ = ctx.env.step(self.decode(obs, z))
                     skill_return += float(reward)  # undiscounted sum of the env rewards
                     skill_steps += 1
-                    terminated = bool(term)
-                    episode_over = bool(term or trunc)
+                    terminated, truncated = bool(term), bool(trunc)
+                    episode_over = terminated or truncated
                 if skill_steps < self.horizon and not episode_over:
                     break  # the budget ended mid-skill: no HL transition (the run is over)
-                # Only `terminated` stops the bootstrap (a time limit is a truncation).
-                self.replay.add(skill_obs, z, skill_return, obs, terminated)
-                if ctx.steps >= cfg.warmup_steps:
+                # A time limit (truncation) stops the bootstrap only with `timeout_as_terminal`.
+                done = terminated or (truncated and cfg.timeout_as_terminal)
+                self.replay.add(skill_obs, z, skill_return, obs, done)
+                self.hl_transitions += 1
+                # SPiRL: warm-up stores N transitions without updates, then every further
+                # transition is followed by an update (train.py:103-104, 134-143).
+                if self.hl_transitions > cfg.warmup_hl_steps:
                     for _ in range(cfg.updates_per_hl_step):
                         self._update(ctx)
 
@@ -405,29 +522,35 @@ class SPiRL(Algorithm):
             ctx.log({key: value.item() for key, value in info.items()})
 
     def eval_policy(self) -> HierarchicalPolicy:
-        """The hierarchical deterministic policy on a snapshot of the current HL policy."""
+        """The hierarchical policy on a snapshot of the current HL policy: HL samples seeded from
+        the run's seed and the episode index (`eval_mode="stochastic"`, SPiRL's), or the mean.
+        It reads no training RNG, so evaluating does not change training."""
         actor = copy.deepcopy(self.core.actor).eval()
-        clip = self.config.clip_actions
+        stochastic = self.config.eval_mode == "stochastic"
         return HierarchicalPolicy(
             actor,
             self.skill_model,
-            self.action_low if clip else None,
-            self.action_high if clip else None,
+            self.config.action_squash,
+            self.action_low,
+            self.action_high,
             self.device,
+            noise_seed=self.seed if stochastic else None,
         )
 
     # -- state ---------------------------------------------------------------------------------
 
     def state_dict(self) -> dict[str, Any]:
-        """HL networks, targets, optimisers, log α, replay, RNG states, update count (a snapshot;
-        the frozen skill model is an artifact, rebuilt from the config)."""
+        """HL networks, targets, optimisers, log α, replay, RNG states, update and HL-transition
+        counts (a snapshot; the frozen skill model is an artifact, rebuilt from the config)."""
         return {
             "core": self.core.state_dict(),
             "replay": self.replay.state_dict(),
             "numpy_rng": copy.deepcopy(self.rng.bit_generator.state),
+            "hl_transitions": self.hl_transitions,
         }
 
     def load_state_dict(self, state: Mapping[str, Any]) -> None:
         self.core.load_state_dict(state["core"])
         self.replay.load_state_dict(state["replay"])
         self.rng.bit_generator.state = copy.deepcopy(dict(state["numpy_rng"]))
+        self.hl_transitions = int(state["hl_transitions"])

@@ -1,4 +1,5 @@
-"""SPiRL: the KL estimator, α tuning, the high level's cadence, resume, and end-to-end runs.
+"""SPiRL: the KL estimator, α tuning, the high level's cadence, warm-up, time limits, seeded
+stochastic evaluation, BatchNorm in the prior, resume, and end-to-end runs.
 
 The unit tests use an untrained tiny `SkillModel` (no data needed); the runs share one artifact
 store per test session, so each family's tiny dataset and skill model are built once.
@@ -13,10 +14,13 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from torch import nn
 
 from algorithms.registry import get_algorithm
 from algorithms.skills.config import resolve_skill_config
 from algorithms.skills.model import SkillModel
+from algorithms.skills.priors import GaussianMLPPrior
+from algorithms.skills.vae import make_mlp
 from algorithms.spirl import (
     SPiRL,
     SPiRLConfig,
@@ -25,6 +29,7 @@ from algorithms.spirl import (
 )
 from benchmark.__main__ import main
 from benchmark.context import RunContext
+from benchmark.evaluation import evaluate
 from benchmark.plan import expand
 from benchmark.runner import RunOptions, run_cell
 from benchmark.spec import load_suite, validate_suite
@@ -44,7 +49,7 @@ TINY_SKILLS: dict[str, Any] = {
 }
 TINY_SPIRL: dict[str, Any] = {
     "skills": {"preset": "spirl", "overrides": TINY_SKILLS},
-    "warmup_steps": 30,
+    "warmup_hl_steps": 3,
     "batch_size": 16,
     "critic_hidden_sizes": [32, 32],
     "log_interval": 2,
@@ -98,7 +103,24 @@ class ToyEnv(gym.Env[np.ndarray, np.ndarray]):
         return self._obs(), 1.0, terminated, self.t >= 23, {}
 
 
-def make_spirl(seed: int = 0, **changes: Any) -> SPiRL:
+class TimeLimitEnv(ToyEnv):
+    """ToyEnv that never terminates: every episode is truncated at its 23rd step."""
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        obs, reward, _, truncated, info = super().step(action)
+        return obs, reward, False, truncated, info
+
+
+class ActionRewardEnv(ToyEnv):
+    """Reward = the action's first entry (so returns depend on the policy's skills); episodes
+    last 25 steps, never terminated."""
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        obs, _, _, _, info = super().step(action)
+        return obs, float(action[0]), False, self.t >= 25, info
+
+
+def make_spirl(seed: int = 0, skills: SkillModel | None = None, **changes: Any) -> SPiRL:
     config = SPiRLConfig.model_validate({**TINY_SPIRL, **changes})
     env = ToyEnv()
     return SPiRL(
@@ -107,7 +129,7 @@ def make_spirl(seed: int = 0, **changes: Any) -> SPiRL:
         env.action_space,
         seed,
         torch.device("cpu"),
-        skills=untrained_skills(),
+        skills=untrained_skills() if skills is None else skills,
     )
 
 
@@ -186,7 +208,7 @@ def test_alpha_moves_toward_the_target_divergence():
 
 
 def test_high_level_acts_every_h_steps_and_at_episode_starts():
-    algo = make_spirl(warmup_steps=50)
+    algo = make_spirl(warmup_hl_steps=5)
     env = ToyEnv()
     ctx = RunContext.standalone(env, seed=0, budget=400)
     hl_steps: list[int] = []
@@ -212,17 +234,21 @@ def test_high_level_acts_every_h_steps_and_at_episode_starts():
     assert algo.core.num_updates > 0  # updates began after warm-up
 
 
-def test_eval_policy_acts_every_h_steps_and_after_reset():
-    algo = make_spirl()
+@pytest.mark.parametrize("mode", ["stochastic", "deterministic"])
+def test_eval_policy_acts_every_h_steps_and_after_reset(mode: str):
+    # Both evaluation modes: the HL acts through `sample_action` (stochastic, the default since
+    # SPiRL samples at evaluation) or `deterministic`.
+    algo = make_spirl(eval_mode=mode)
     policy = algo.eval_policy()
     calls: list[int] = []
-    deterministic = policy.actor.deterministic
+    name = "sample_action" if mode == "stochastic" else "deterministic"
+    hl_act = getattr(policy.actor, name)
 
-    def counting(x: torch.Tensor) -> torch.Tensor:
+    def counting(*args: Any) -> torch.Tensor:
         calls.append(policy.t)
-        return deterministic(x)
+        return hl_act(*args)
 
-    policy.actor.deterministic = counting  # type: ignore[method-assign,assignment]
+    setattr(policy.actor, name, counting)
     obs = np.zeros(OBS_DIM, np.float32)
     policy.reset()
     actions = [policy.act(obs) for _ in range(25)]
@@ -230,6 +256,224 @@ def test_eval_policy_acts_every_h_steps_and_after_reset():
     actions += [policy.act(obs) for _ in range(3)]
     assert calls == [0, 10, 20, 0]
     assert all(np.all(np.abs(a) <= 1.0) for a in actions)
+
+
+# ---- warm-up, time limits, evaluation ----------------------------------------------------
+
+
+def test_warmup_lasts_warmup_hl_steps_hl_transitions():
+    warmup = 7
+    algo = make_spirl(warmup_hl_steps=warmup)
+    ctx = RunContext.standalone(ToyEnv(), seed=0, budget=300)
+    updates_at_add: list[int] = []
+    warming: list[bool] = []
+    add, choose = algo.replay.add, algo.choose_skill
+
+    def recording_add(*args: Any) -> None:
+        updates_at_add.append(algo.core.num_updates)
+        add(*args)
+
+    def recording_choose(obs: np.ndarray, ctx: Any) -> np.ndarray:
+        warming.append(algo.warming_up)
+        return choose(obs, ctx)
+
+    algo.replay.add = recording_add  # type: ignore[method-assign,assignment]
+    algo.choose_skill = recording_choose  # type: ignore[method-assign]
+    prior_draws: list[int] = []
+    prior_sample = algo.skill_model.prior_sample
+
+    def counting_prior(*args: Any) -> torch.Tensor:
+        prior_draws.append(len(updates_at_add))
+        return prior_sample(*args)
+
+    algo.skill_model.prior_sample = counting_prior  # type: ignore[method-assign,assignment]
+    algo.train(ctx)
+    n = len(updates_at_add)
+    assert n == algo.hl_transitions and n > warmup + 5
+    # No update before the warm-up's `warmup` HL transitions are stored (whatever their env
+    # steps: ToyEnv's episodes end at random), then one update after each further transition.
+    assert updates_at_add == [max(0, i - warmup) for i in range(n)]
+    assert algo.core.num_updates == n - warmup
+    # The first `warmup` skills are prior samples, the rest policy samples.
+    assert warming[: warmup + 1] == [True] * warmup + [False]
+    assert not any(warming[warmup:])
+    assert prior_draws == list(range(warmup))
+    # The clock is saved with the state (a resumed run continues the same warm-up).
+    assert algo.state_dict()["hl_transitions"] == n
+    fresh = make_spirl(warmup_hl_steps=warmup)
+    fresh.load_state_dict(algo.state_dict())
+    assert fresh.hl_transitions == n and not fresh.warming_up
+
+
+@pytest.mark.parametrize("timeout_as_terminal", [True, False])
+def test_timeout_as_terminal_stores_a_truncated_skill_as_terminal(timeout_as_terminal: bool):
+    algo = make_spirl(timeout_as_terminal=timeout_as_terminal)
+    ctx = RunContext.standalone(TimeLimitEnv(), seed=0, budget=23 * 4)
+    algo.train(ctx)
+    # Each 23-step episode stores skills of 10, 10 and 3 steps; the third ends at the time limit.
+    n = len(algo.replay)
+    assert n == 12
+    assert algo.replay.reward[:n].tolist() == [10.0, 10.0, 3.0] * 4
+    terminal = algo.replay.terminated[:n].astype(bool).tolist()
+    assert terminal == [False, False, timeout_as_terminal] * 4
+
+
+def test_terminations_are_terminal_with_either_timeout_setting():
+    for timeout_as_terminal in (True, False):
+        algo = make_spirl(timeout_as_terminal=timeout_as_terminal)
+        env = ToyEnv()
+        ended_by: list[str] = []
+        step = env.step
+
+        def recording_step(action: np.ndarray, ended_by: list[str] = ended_by, step: Any = step):
+            out = step(action)
+            if out[2] or out[3]:
+                ended_by.append("terminated" if out[2] else "truncated")
+            return out
+
+        env.step = recording_step  # type: ignore[method-assign]
+        algo.train(RunContext.standalone(env, seed=0, budget=400))
+        terminal = int(algo.replay.terminated[: len(algo.replay)].sum())
+        expected = len(ended_by) if timeout_as_terminal else ended_by.count("terminated")
+        assert ended_by.count("terminated") > 0 and ended_by.count("truncated") > 0
+        assert terminal == expected
+
+
+def _evaluation(algo: SPiRL, episodes: int = 3) -> dict[str, float]:
+    return evaluate(algo.eval_policy(), ActionRewardEnv(), episodes, run_seed=0)
+
+
+def test_stochastic_evaluation_is_reproducible_and_differs_from_deterministic():
+    rows = _evaluation(make_spirl(seed=0))
+    assert make_spirl(seed=0).config.eval_mode == "stochastic"  # the default (SPiRL's)
+    # A rerun with the same seed (a fresh algorithm) gives the same row, and so does a second
+    # evaluation of the same weights (its noise restarts with each episode's index).
+    algo = make_spirl(seed=0)
+    training_noise = algo.core.generator.get_state()
+    assert _evaluation(algo) == rows
+    assert _evaluation(algo) == rows
+    assert torch.equal(algo.core.generator.get_state(), training_noise)  # training untouched
+    # The deterministic policy (the HL mean) gives another row; its episodes differ only in their
+    # start states, the stochastic ones also in their skills.
+    deterministic = _evaluation(make_spirl(seed=0, eval_mode="deterministic"))
+    assert deterministic["return"] != rows["return"]
+    assert deterministic == _evaluation(make_spirl(seed=0, eval_mode="deterministic"))
+
+
+def test_stochastic_evaluation_noise_depends_on_seed_and_episode_index():
+    def first_skill_actions(seed: int) -> list[np.ndarray]:
+        policy = make_spirl(seed=seed).eval_policy()
+        obs = np.zeros(OBS_DIM, np.float32)
+        actions = []
+        for _ in range(2):
+            policy.reset()
+            actions.append(policy.act(obs))
+        return actions
+
+    first, second = first_skill_actions(0)
+    assert not np.allclose(first, second)  # episode 0 and episode 1 draw different skills
+    again = first_skill_actions(0)
+    assert np.array_equal(first, again[0]) and np.array_equal(second, again[1])
+    # Another run seed: other noise (the weights are the same, from the same skill model's prior).
+    assert not np.allclose(first_skill_actions(1)[0], first)
+
+
+# ---- the prior's BatchNorm, the critics, the action map ----------------------------------
+
+
+def batch_norm_skills() -> SkillModel:
+    """An untrained skill model whose Gaussian prior MLP has BatchNorm layers with non-trivial
+    running statistics (as a preset with BatchNorm in the prior would build it)."""
+    skills = untrained_skills()
+    prior = skills.prior
+    assert isinstance(prior, GaussianMLPPrior)
+    torch.manual_seed(1)
+    prior.net = make_mlp(OBS_DIM, [32, 32], 2 * skills.latent_dim, "leaky_relu", batch_norm=True)
+    for module in prior.net.modules():
+        if isinstance(module, nn.BatchNorm1d):
+            assert module.running_mean is not None and module.running_var is not None
+            module.running_mean.normal_()
+            module.running_var.uniform_(0.5, 2.0)
+    return skills.eval()
+
+
+def _batch_norm_state(module: nn.Module) -> list[torch.Tensor]:
+    return [
+        t.clone()
+        for m in module.modules()
+        if isinstance(m, nn.BatchNorm1d)
+        for t in (m.running_mean, m.running_var)
+        if t is not None
+    ]
+
+
+def test_a_prior_with_batch_norm_is_copied_with_batch_norm_frozen_in_eval_mode():
+    algo = make_spirl(skills=batch_norm_skills(), warmup_hl_steps=2)
+    actor = algo.core.actor
+    norms = [m for m in actor.modules() if isinstance(m, nn.BatchNorm1d)]
+    assert len(norms) == 2
+    assert all(not m.training for m in norms)
+    actor.train()  # as a caller might: BatchNorm stays in eval mode
+    assert actor.training and all(not m.training for m in norms)
+    # The copy starts as the prior (with the prior's running statistics).
+    obs = torch.randn(5, OBS_DIM)
+    mean, log_std = actor(obs)
+    prior_mean, prior_log_std = algo.core.prior_distribution(obs)
+    assert torch.allclose(mean, prior_mean) and torch.allclose(log_std, prior_log_std)
+    # Training acts on single observations and updates on batches; the running statistics stay
+    # the prior's while the BatchNorm affine weights learn with the rest.
+    stats = _batch_norm_state(actor)
+    affine = [m.weight.detach().clone() for m in norms]
+    algo.train(RunContext.standalone(ToyEnv(), seed=0, budget=200))
+    assert algo.core.num_updates > 0
+    assert all(torch.equal(a, b) for a, b in zip(_batch_norm_state(actor), stats, strict=True))
+    assert any(not torch.equal(m.weight, w) for m, w in zip(norms, affine, strict=True))
+    # The evaluation policy acts on one observation at a time.
+    policy = algo.eval_policy()
+    policy.reset()
+    assert policy.act(np.zeros(OBS_DIM, np.float32)).shape == (ACT_DIM,)
+    # Re-initialised instead of copied: BatchNorm is reset (identity statistics), still frozen.
+    fresh = make_spirl(skills=batch_norm_skills(), init_policy_from_prior=False).core.actor
+    for m in fresh.modules():
+        if isinstance(m, nn.BatchNorm1d):
+            assert not m.training
+            assert m.running_mean is not None and torch.equal(m.running_mean, torch.zeros(32))
+
+
+def test_critics_are_spirls_leaky_relu_xavier_mlps():
+    algo = make_spirl(critic_hidden_sizes=[32, 32, 32])
+    critic = algo.core.critic
+    assert [layer.out_dim for layer in critic.layers] == [32, 32, 32, 1]
+    assert isinstance(critic.activation, nn.LeakyReLU) and critic.activation.negative_slope == 0.2
+    assert all(torch.count_nonzero(_bias(layer)) == 0 for layer in critic.layers)
+    # The target starts equal; the update trains these critics and averages the target toward
+    # them (the core's parameter lists are the new networks').
+    params, target = list(critic.parameters()), list(algo.core.critic_target.parameters())
+    assert all(torch.equal(p, q) for p, q in zip(params, target, strict=True))
+    assert algo.core._critic_params[0] is params[0] and algo.core._target_params[0] is target[0]
+    before = [p.detach().clone() for p in params]
+    _alpha_after_updates(algo, updates=3)
+    assert not torch.equal(params[0], before[0]) and not torch.equal(target[0], before[0])
+    assert not torch.equal(target[0], params[0])
+    relu = make_spirl(critic_activation="relu", critic_init="uniform").core.critic
+    assert isinstance(relu.activation, nn.ReLU)
+    assert all(torch.count_nonzero(_bias(layer)) > 0 for layer in relu.layers)
+
+
+def _bias(layer: nn.Module) -> torch.Tensor:
+    bias = layer.bias
+    assert isinstance(bias, torch.Tensor)
+    return bias
+
+
+def test_action_squash_maps_the_decoder_output():
+    obs = np.random.default_rng(0).normal(size=OBS_DIM).astype(np.float32) * 50
+    z = np.full(10, 2.0, np.float32)
+    raw = make_spirl(action_squash="none").decode(obs, z)
+    clipped = make_spirl(action_squash="clip").decode(obs, z)
+    squashed = make_spirl(action_squash="tanh").decode(obs, z)
+    assert np.allclose(clipped, np.clip(raw, -1.0, 1.0))
+    assert np.allclose(squashed, np.tanh(raw), atol=1e-6)
 
 
 # ---- runs --------------------------------------------------------------------------------
@@ -286,6 +530,10 @@ def test_registry_defaults_need_nothing_else():
     config = entry.make_config({}, "reskill/pyramid_stack")
     assert isinstance(config, SPiRLConfig)
     assert config.target_divergence == 5.0 and config.kl_samples == 10 and config.z_scale == 2.0
+    # SPiRL's RL side (clvrai/spirl; see the config's field docs).
+    assert config.warmup_hl_steps == 5000 and config.buffer_size == 100_000
+    assert config.timeout_as_terminal and config.eval_mode == "stochastic"
+    assert config.critic_hidden_sizes == (256, 256, 256)
     assert config.skills.preset == "spirl" and config.skills.resolve().prior == "gaussian_mlp"
     assert entry.cls.needs_skills
     suite = {**spirl_suite(RESKILL_TASKS, 100, 50), "algorithms": {"spirl": {}}}
