@@ -1,7 +1,7 @@
 """ReSkill: residual skill refinement (Rana et al., CoRL 2022), on the shared on-policy core.
 
-Facts from `shared/reference/algorithms.md`, "ReSkill" (krishanrana/reskill
-`reskill/train_reskill_agent.py`, `rl/agents/ppo*.py`, `configs/rl/*`); no code is taken from it.
+Facts from krishanrana/reskill (`reskill/train_reskill_agent.py`, `rl/agents/ppo*.py`,
+`configs/rl/*`; `docs/fidelity.md` lists each setting against them); no code is taken from it.
 
 - High level: PPO whose Gaussian action n lives in the flow prior's base space, z =
   prior.inverse(n, s), acting every H env steps. Its reward is the undiscounted sum of the H env
