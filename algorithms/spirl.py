@@ -130,8 +130,10 @@ class SPiRLConfig(AlgorithmConfig):
     """Clamp of the HL policy's pre-tanh log-std (ours: the same as the skill prior's)."""
     updates_per_hl_step: PositiveInt = 1
     """Gradient steps per HL transition after warm-up (SPiRL: 1, train.py:134, agent.py:37)."""
-    action_squash: Literal["clip", "tanh", "none"] = "clip"
-    """Decoder output -> env action: clip to the box (ours), tanh (SPiRL: policy.py:42) or none."""
+    action_squash: Literal["clip", "tanh", "none"] = "tanh"
+    """Decoder output -> env action: tanh (SPiRL: its low-level policy squashes the decoder's
+    output, `rl/components/policy.py:28-29,42`; saturated actions ±1 execute as ±0.76), clip to
+    the box (ours, what the skill model was trained on) or none."""
     log_interval: PositiveInt = 100
     """Log training diagnostics every this many updates (ours)."""
 

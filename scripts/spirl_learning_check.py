@@ -3,10 +3,10 @@
 Runs `spirl` on reskill/place_multigoal through the normal harness (`python -m benchmark run`) with
 SPiRL's skill model on the reference's 40,000 block episodes (the preset's 200 epochs of 10 passes
 of one window per episode: ~5 h of training on 2 cores; `--skill-set epoch_cycles=1` trains a tenth
-of that; built once into the artifact store and reused after) and a budget of 150k env steps (~7 min
-here), then prints the evaluation curve and passes if the mean return of the last three evaluations
-beats step 0's by `--margin`. With 4,000 episodes (`--episodes 4000`) the check failed; see the
-README.
+of that; built once into the artifact store and reused after) and a budget of 250k env steps (the
+preset's warm-up of 5,000 high-level steps is ~50k of them), then prints the evaluation curve and
+passes if the mean return of the last three evaluations beats step 0's by `--margin`. With 4,000
+episodes (`--episodes 4000`) the check failed; see the README.
 
     python scripts/spirl_learning_check.py          # the check
     python scripts/spirl_learning_check.py --episodes 12 --epochs 1 --budget 300 --margin -1
@@ -27,7 +27,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     add_common_arguments(
         parser,
         epochs_help="skill-model epochs (SPiRL: 200)",
-        budget=150_000,
+        budget=250_000,
         episodes=40_000,
         budget_help="env steps of SPiRL",
     )
@@ -48,7 +48,6 @@ def main(argv: list[str] | None = None) -> int:
                         args, dataset_episodes=args.episodes, epochs=args.epochs
                     ),
                 },
-                "warmup_steps": min(5000, args.budget // 10),
             }
         },
         "seeds": [args.seed],

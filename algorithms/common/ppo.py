@@ -2,10 +2,10 @@
 per-transition discount, and the PPO-clip and value updates.
 
 The policy and update follow OpenAI Spinning Up's PPO, which ReSkill's agents are built on
-(krishanrana/reskill `reskill/rl/agents/ppo.py`, `ppo_core.py`; see `docs/fidelity.md`): an MLP mean with a state-independent log-std parameter whose std
-is clipped, full-batch gradient steps on the clipped surrogate with early stopping once the
-approximate KL passes 1.5 × target_kl, then a fixed number of full-batch value steps on the
-rewards-to-go. No code is taken from either project.
+(krishanrana/reskill `reskill/rl/agents/ppo.py`, `ppo_core.py`; see `docs/fidelity.md`): an MLP mean
+with a state-independent log-std parameter whose std is clipped, full-batch gradient steps on the
+clipped surrogate with early stopping once the approximate KL passes 1.5 × target_kl, then a fixed
+number of full-batch value steps on the rewards-to-go. No code is taken from either project.
 
 GAE takes a discount per transition, so one function serves every case: per env step (ReSkill's
 residual), per skill step with a constant γ (ReSkill's high level), and the TA-MDP's γ^h for a skill
