@@ -52,7 +52,7 @@ TINY: dict[str, Any] = {
     "train_pi_iters": 5,
     "train_v_iters": 5,
 }
-FAMILY = ["reskill", "dsr", "direct_refinement", "no_refinement"]
+FAMILY = ["reskill", "dsr", "direct_refinement", "direct_refinement_decoder", "no_refinement"]
 RESKILL_TASKS = [
     "reskill/table_cleanup",
     "reskill/slippery_push",
@@ -115,9 +115,10 @@ def train_on_toy(algo: HierarchicalPPO, budget: int) -> tuple[RunContext, ToyEnv
 
 def test_ta_mdp_gae_with_gamma_h_matches_a_hand_computation():
     """Three skills of one episode: two of H = 10 steps and a last one of 4, cut by the time
-    limit (bootstrapped). DSR's TA-MDP transition returns, discounts γ^h and GAE by hand."""
+    limit (bootstrapped). DSR's TA-MDP transition returns (the discounted option; the default sum
+    is in tests/test_dsr.py), discounts γ^h and GAE by hand."""
     gamma, lam = 0.9, 0.8
-    algo = make("dsr", gamma=gamma, lam=lam)
+    algo = make("dsr", gamma=gamma, lam=lam, ta_reward="discounted")
     lengths = np.array([10, 10, 4])
     rewards = np.zeros(24)
     rewards[[0, 9, 12, 23]] = [1.0, 2.0, 3.0, 4.0]
@@ -151,7 +152,7 @@ def test_ta_mdp_gae_with_gamma_h_matches_a_hand_computation():
     )
 
     # The ablation's γ̃ = γ per skill step, and a termination (no bootstrap).
-    ablation = make("dsr", gamma=gamma, ta_discount="gamma")
+    ablation = make("dsr", gamma=gamma, ta_discount="gamma", ta_reward="discounted")
     assert ablation.ta_transitions(data)[1] == pytest.approx([0.9, 0.9, 0.9])
     adv_t, _ = gae(returns, values, discounts, 0.0, lam)
     adv_e, _ = gae_over_episodes(returns, values, discounts, np.array([0, 0, 1]), np.zeros(3), lam)
@@ -213,9 +214,7 @@ def test_dsr_weights_come_from_the_rnd_error():
     x = np.stack(algo.rollout.steps["residual_input"])
     s, z = x[:, :OBS_DIM], x[:, OBS_DIM : OBS_DIM + algo.n_z]
     expected = [
-        refinement_weight(
-            algo.rnd_copy.error(np.concatenate([algo.low.normalize(a), b])), 0.4, -300
-        )
+        refinement_weight(algo.rnd_copy.error(algo.rnd_input(a, b)), 0.4, -300)
         for a, b in zip(s, z, strict=True)
     ]
     assert algo.rollout.steps["weight"] == pytest.approx(expected)
@@ -243,10 +242,7 @@ def test_dsr_epoch_mean_scale_divides_the_error_by_the_last_epochs_mean():
     assert scale != 1.0 and algo.rnd_copy.error_scale == pytest.approx(scale)
     x = np.stack(algo.rollout.steps["residual_input"])  # this epoch's steps, acted with that scale
     s, z = x[:, :OBS_DIM], x[:, OBS_DIM : OBS_DIM + algo.n_z]
-    errors = [
-        algo.rnd_copy.error(np.concatenate([algo.low.normalize(a), b]))
-        for a, b in zip(s, z, strict=True)
-    ]
+    errors = [algo.rnd_copy.error(algo.rnd_input(a, b)) for a, b in zip(s, z, strict=True)]
     expected = [refinement_weight(e / scale, 0.4, -1.0) for e in errors]
     assert algo.rollout.steps["weight"] == pytest.approx(expected)
     raw = [refinement_weight(e, 0.4, -1.0) for e in errors]
@@ -408,6 +404,7 @@ def test_registry_entries_defaults_and_presets():
     for name, refinement in [
         ("dsr", "rnd"),
         ("direct_refinement", "direct"),
+        ("direct_refinement_decoder", "decoder"),
         ("no_refinement", "none"),
     ]:
         entry = get_algorithm(name)
@@ -447,7 +444,12 @@ def hierarchical_suite(algorithms: list[str], tasks: list[str], budget: int, int
 
 @pytest.mark.parametrize(
     ("name", "changes"),
-    [("reskill", {}), ("dsr", {}), ("dsr", {"rnd_error_scale": "fixed"})],
+    [
+        ("reskill", {}),
+        ("dsr", {"rnd_error_scale": "epoch_mean", "rnd_input_norm": "skill_model"}),
+        ("dsr", {"rnd_error_scale": "fixed"}),
+        ("direct_refinement_decoder", {}),
+    ],
 )
 def test_checkpoint_resume_gives_the_same_evaluation_rows(
     name, changes, write_suite, tmp_path, artifacts

@@ -149,12 +149,20 @@ WeightFn = Callable[[np.ndarray, np.ndarray], float]
 """w for a state s and skill z (1-d numpy arrays), at evaluation."""
 
 
+NumpyFn = Callable[[np.ndarray], np.ndarray]
+"""A numpy copy of a network, called on one row (1-d) or a batch (2-d)."""
+
+
 class NumpyGaussian:
     """A numpy snapshot (`NumpyMLP`) of a `GaussianPolicy`: its mean network and its clipped σ,
-    for sampling one row at a time."""
+    for sampling one row at a time. A mean network that is not a plain MLP provides its own copy
+    as a `numpy_copy()` method (DSR's decoder refinement)."""
 
     def __init__(self, policy: GaussianPolicy) -> None:
-        self.mean = NumpyMLP.from_torch(policy.mean_net)
+        numpy_copy = getattr(policy.mean_net, "numpy_copy", None)
+        self.mean: NumpyFn = (
+            numpy_copy() if callable(numpy_copy) else NumpyMLP.from_torch(policy.mean_net)
+        )
         with torch.no_grad():
             std = policy.log_std.exp().clamp(policy.std_min, policy.std_max)
         self.std = std.cpu().numpy().astype(np.float32)
@@ -198,7 +206,7 @@ class HierarchicalResidualPolicy:
 
     def __init__(
         self,
-        hl_mean: NumpyMLP,
+        hl_mean: NumpyFn,
         prior_inverse: NumpyInverse,
         horizon: int,
         low: LowLevel,
@@ -292,9 +300,15 @@ class HierarchicalPPO(Algorithm):
         self.modules["hl_policy"] = GaussianPolicy(self.obs_dim, self.n_z, *policy_args)
         self.modules["hl_value"] = ValueFunction(self.obs_dim, cfg.hidden_sizes)
         if self.has_residual:
-            self.modules["residual"] = GaussianPolicy(
-                self.residual_in_dim, self.act_dim, *policy_args
-            )
+            self.modules["residual"] = self.make_residual()
+
+    def make_residual(self) -> GaussianPolicy:
+        """The residual policy π^r over [s, z, a_dec] (built under the seeded RNG): a tanh-MLP
+        `GaussianPolicy`; a subclass may build another `GaussianPolicy`."""
+        cfg = self.config
+        return GaussianPolicy(
+            self.residual_in_dim, self.act_dim, cfg.hidden_sizes, cfg.init_log_std, cfg.std_bounds
+        )
 
     def make_optimizers(self) -> None:
         """Adam for each policy (`pi_lr`) and value function (`vf_lr`); a subclass makes the
