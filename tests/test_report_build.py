@@ -264,3 +264,68 @@ def test_cli_writes_the_report(
     assert "task metadata unavailable" in text
     assert "no aggregates" in text
     assert "report of synth" in capsys.readouterr().out
+
+
+TRAINING_TASKS = [
+    SyntheticTask(
+        "synthetic/ret",
+        Score("return", -100.0, 0.0),
+        (
+            Reference(
+                "Paper (2022), Fig. 2",
+                "sac",
+                "return",
+                -20.0,
+                measure="training",
+                read_from="figure",
+                env_steps_per_worker=600,
+                workers=15,
+            ),
+            Reference("Paper (2022), Table 1", "sac", "return", -30.0, 9000),
+            Reference("Other (2023)", "sac", "return", -40.0, measure="unspecified"),
+        ),
+    ),
+    SyntheticTask("synthetic/raw", None),
+]
+
+
+@pytest.fixture(scope="module")
+def training(tmp_path_factory: pytest.TempPathFactory):  # type: ignore[no-untyped-def]
+    suite = SyntheticSuite(
+        "train", TRAINING_TASKS, ["sac", "ppo"], [0, 1, 2], known_curve, episodes_per_interval=4
+    )
+    results = write_synthetic_results(tmp_path_factory.mktemp("results") / "train", suite)
+    options = ReportOptions(lookup=synthetic_lookup(TRAINING_TASKS), **FAST)
+    return generate_report(results, tmp_path_factory.mktemp("report") / "out", options)
+
+
+def test_training_curves_from_the_episode_logs(training) -> None:  # type: ignore[no-untyped-def]
+    assert "training_returns.png" in {p.name for p in training.figures}
+    rows = training.tables["training_curves"].records()
+    sac = [r for r in rows if r["method"] == "sac" and r["task"] == "synthetic/ret"]
+    # 36 episodes of 250 steps in 9000 steps: 36 of the 50 bins (180 steps) hold one each
+    assert len(sac) == 36 and sac[-1]["step_to"] == 9000.0
+    # episode j scores 0.5 + 0.1·seed + 0.01·j: mean over seeds 0-2 at j = 35
+    assert sac[-1]["mean"] == pytest.approx(0.5 + 0.1 + 0.35)
+    assert {r["task"] for r in rows} == {"synthetic/ret", "synthetic/raw"}
+
+
+def test_references_compare_like_with_like(training) -> None:  # type: ignore[no-untyped-def]
+    refs = {r["measure"]: r for r in training.tables["references"].records()}
+    assert set(refs) == {"training", "eval", "unspecified"}
+    assert refs["training"]["published_on_our_scale"] == pytest.approx(0.8)
+    assert refs["training"]["env_steps"] == 9000  # 600 per worker × 15
+    assert refs["training"]["ours"] == pytest.approx(0.95)  # the training curve's last bin
+    assert refs["eval"]["ours"] == pytest.approx(0.5 + 0.1 + 0.08)  # final eval score, last 3
+    assert refs["unspecified"]["ours"] is None and "not drawn" in refs["unspecified"]["note"]
+    assert refs["training"]["read_from"] == "figure" and refs["training"]["workers"] == 15
+
+
+def test_report_lines_by_measure(training) -> None:  # type: ignore[no-untyped-def]
+    from benchmark.report.build import _Report
+
+    report = _Report(training.results, ReportOptions(**FAST), training.out)
+    (train,) = report.reference_lines("synthetic/ret", "training")
+    (evaluation,) = report.reference_lines("synthetic/ret", "eval")
+    assert (train.value, train.env_steps) == (pytest.approx(0.8), 9000)
+    assert (evaluation.value, evaluation.env_steps) == (pytest.approx(0.7), 9000)

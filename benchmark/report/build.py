@@ -60,9 +60,12 @@ from benchmark.report.tables import (
     shown_interval,
 )
 from benchmark.store import atomic_write_text
+from benchmark.tasks.base import Reference
 
 REPORT_PACKAGES = ("rliable", "arch", "numpy", "scipy", "pandas", "matplotlib", "seaborn")
 CURVE_REPS = 2_000
+TRAINING_BINS = 50
+"""Training-episode curves: each run's episodes are averaged in this many equal env-step bins."""
 
 
 @dataclass(frozen=True)
@@ -150,6 +153,8 @@ class _Report:
         self.blocks: list[Block] = []
         self.aggregates: dict[str, dict[str, Interval]] = {}
         self.matrices: dict[str, np.ndarray] = {}
+        self.training_final: dict[tuple[str, str], Interval] = {}
+        """(method, task) → mean training score in the last bin of the training curve."""
 
     # ------------------------------------------------------------------ per-task estimates
 
@@ -266,7 +271,7 @@ class _Report:
                 )
                 per_method[method] = fig.Curve(np.array(common), mean, low, high, len(done))
             curves[task] = per_method
-        references = {t: self.reference_lines(t) for t in self.tasks}
+        references = {t: self.reference_lines(t, "eval") for t in self.tasks}
         path = fig.sample_efficiency(
             curves,
             references,
@@ -284,8 +289,121 @@ class _Report:
             FigureBlock(
                 "figures/sample_efficiency.png",
                 "Score at each evaluation, mean over finished runs with a 95% bootstrap band; "
-                "grey lines: published numbers (a dot where the source gives the env steps)."
-                + extra,
+                "grey lines: published numbers of evaluations (a dot where the source gives the "
+                "env steps)." + extra,
+            )
+        )
+
+    def training_scores(self, cell: CellRecord, info: TaskInfo) -> np.ndarray | None:
+        """Each training episode's score on the task's scale (None: the env reports no success
+        on a success-scored task)."""
+        if info.score is None:
+            return cell.episode_returns.astype(float)
+        if info.score.kind == "success":
+            successes = cell.episode_successes
+            return None if np.isnan(successes).any() else successes.astype(float)
+        return (cell.episode_returns - info.score.low) / (info.score.high - info.score.low)
+
+    def training_curves(self) -> None:
+        """Training-episode returns (the exploring policy, as ReSkill's published curves) beside
+        the evaluations: each finished run's episodes.csv averaged in `TRAINING_BINS` bins of
+        env steps, then mean over runs with a bootstrap band. Runs without episodes.csv (older
+        runs) are left out; without any, there is no figure."""
+        curves: dict[str, dict[str, fig.Curve]] = {}
+        rows: list[tuple[Value, ...]] = []
+        for task in self.tasks:
+            info = self.results.tasks[task]
+            per_method: dict[str, fig.Curve] = {}
+            for method in self.main:
+                done = [
+                    c
+                    for c in self.cells_of.get((method, task), [])
+                    if c.status == "done" and len(c.episode_steps)
+                ]
+                for cell in done:
+                    if cell.episode_problem:
+                        self.notes.append(f"{cell.folder}: {cell.episode_problem}")
+                runs = [
+                    (c, scores)
+                    for c in done
+                    if (scores := self.training_scores(c, info)) is not None
+                ]
+                if not runs:
+                    continue
+                budget = max(c.budget or int(c.episode_steps[-1]) for c, _ in runs)
+                edges = np.linspace(0.0, float(budget), TRAINING_BINS + 1)
+                binned = []
+                for cell, scores in runs:  # an episode ending at step s: edges[i] < s <= edges[i+1]
+                    index = np.clip(np.searchsorted(edges, cell.episode_steps) - 1, 0, None)
+                    index = np.minimum(index, TRAINING_BINS - 1)
+                    sums = np.bincount(index, scores, minlength=TRAINING_BINS)
+                    counts = np.bincount(index, minlength=TRAINING_BINS)
+                    with np.errstate(invalid="ignore", divide="ignore"):
+                        binned.append(np.where(counts > 0, sums / counts, np.nan))
+                matrix = np.array(binned)
+                keep = np.isfinite(matrix).all(axis=0)  # bins every run has episodes in
+                if not keep.any():
+                    continue
+                mean, low, high = agg.bootstrap_mean(
+                    matrix[:, keep],
+                    _seed(self.options, "training", method, task),
+                    self.options.curve_reps,
+                )
+                ends = edges[1:][keep]
+                per_method[method] = fig.Curve(ends, mean, low, high, len(runs))
+                self.training_final[(method, task)] = Interval(
+                    float(mean[-1]), float(low[-1]), float(high[-1])
+                )
+                starts = edges[:-1][keep]
+                for i in range(len(ends)):
+                    rows.append(
+                        (
+                            method,
+                            task,
+                            float(starts[i]),
+                            float(ends[i]),
+                            len(runs),
+                            float(mean[i]),
+                            float(low[i]),
+                            float(high[i]),
+                        )
+                    )
+            if per_method:
+                curves[task] = per_method
+        if not curves:
+            return
+        self.tables["training_curves"] = DataTable(
+            "training_curves",
+            ("method", "task", "step_from", "step_to", "runs", *interval_columns("mean")),
+            rows_of(rows),
+        )
+        workers: dict[str, int] = {}
+        for task in curves:
+            known = [r.workers for r in self.results.tasks[task].references if r.workers]
+            if known:
+                workers[task] = max(known)
+        path = fig.sample_efficiency(
+            curves,
+            {t: self.reference_lines(t, "training") for t in curves},
+            {t: self.ylabel(t) for t in curves},
+            self.colors,
+            self.out / "figures" / "training_returns.png",
+            title="Training episodes: mean over runs of each run's binned mean, shaded 95% "
+            "bootstrap CI",
+            workers=workers,
+        )
+        self.figures.append(path)
+        self.blocks.append(
+            FigureBlock(
+                "figures/training_returns.png",
+                "Score of the training episodes (the algorithm's own exploring policy, as "
+                f"ReSkill's published curves), each run's episodes averaged in {TRAINING_BINS} "
+                "equal bins of env steps (plotted at each bin's end; bins where a run has no "
+                "episode ending are left out), mean over finished runs with a 95% bootstrap band; "
+                "grey lines: published numbers of training episodes. A top axis in env steps per "
+                "worker where the reference trained with several workers (its curves show one "
+                "worker's episodes against that worker's steps). Table: "
+                "tables/training_curves.csv.",
             )
         )
 
@@ -299,14 +417,17 @@ class _Report:
             return info.score.normalise(value, 0.0)
         return info.score.normalise(0.0, value)
 
-    def reference_lines(self, task: str) -> list[fig.ReferenceLine]:
+    def reference_lines(self, task: str, measure: str) -> list[fig.ReferenceLine]:
+        """The task's published numbers of this measure ('eval' or 'training') on our scale."""
         info = self.results.tasks[task]
         lines = []
         for ref in info.references:
+            if ref.measure != measure:
+                continue
             value = self.reference_value(info, ref.metric, ref.value)
             if value is not None:
                 label = f"{ref.algorithm}: {ref.source}"
-                lines.append(fig.ReferenceLine(label, value, ref.env_steps))
+                lines.append(fig.ReferenceLine(label, value, reference_total_steps(ref)))
         return lines
 
     def references(self) -> None:
@@ -315,12 +436,22 @@ class _Report:
             info = self.results.tasks[task]
             for ref in info.references:
                 value = self.reference_value(info, ref.metric, ref.value)
-                ours = self.task_interval(ref.algorithm, task)
+                ours = (
+                    self.task_interval(ref.algorithm, task)
+                    if ref.measure == "eval"
+                    else self.training_final.get((ref.algorithm, task))
+                    if ref.measure == "training"
+                    else None
+                )
                 note = ref.note
                 if value is None:
                     note = (note + "; " if note else "") + (
                         f"not comparable: published {ref.metric}, our score is "
                         + ("raw return" if info.score is None else info.score.kind)
+                    )
+                if ref.measure == "unspecified":
+                    note = (note + "; " if note else "") + (
+                        "not drawn: the source does not say whether training or evaluation"
                     )
                 rows.append(
                     (
@@ -329,10 +460,14 @@ class _Report:
                         ref.source,
                         ref.metric,
                         ref.value,
-                        ref.env_steps,
+                        reference_total_steps(ref),
                         value,
                         *interval_values(ours),
                         note,
+                        ref.measure,
+                        ref.read_from,
+                        ref.env_steps_per_worker,
+                        ref.workers,
                     )
                 )
         table = DataTable(
@@ -347,6 +482,10 @@ class _Report:
                 "published_on_our_scale",
                 *interval_columns("ours"),
                 "note",
+                "measure",
+                "read_from",
+                "env_steps_per_worker",
+                "workers",
             ),
             rows_of(rows),
         )
@@ -357,18 +496,35 @@ class _Report:
             Paragraph(
                 "Each task's published reference numbers next to ours (the same algorithm's base "
                 f"variant, at this suite's budget of {budget} env steps; a published number read "
-                "at another budget is not a like-for-like comparison)."
+                "at another budget is not a like-for-like comparison). Like with like: a number "
+                "of evaluation episodes is set against our final score, one of training episodes "
+                "against our training curve's last bin, and one whose source does not say "
+                "which is listed only. 'read from': a table, the text, or read off a figure "
+                "(approximate)."
             ),
             Table(
-                ("task", "algorithm", "source", "published", "on our scale", "ours", "note"),
+                (
+                    "task",
+                    "algorithm",
+                    "source",
+                    "measure",
+                    "read from",
+                    "published",
+                    "on our scale",
+                    "ours",
+                    "note",
+                ),
                 text_rows(
                     [
                         (
                             str(r[0]),
                             str(r[1]),
                             str(r[2]),
+                            str(r[11]),
+                            str(r[12]),
                             f"{shown(r[4])} {r[3]}"
-                            + (f" at {r[5]} steps" if r[5] is not None else ""),
+                            + (f" at {r[5]} steps" if r[5] is not None else "")
+                            + (f" ({r[13]} per worker × {r[14]})" if r[13] is not None else ""),
                             shown(r[6]),
                             shown_interval(
                                 None
@@ -988,6 +1144,7 @@ class _Report:
         self.aggregate_section()  # the headline first, then the per-task detail
         self.final_scores()
         self.curves()
+        self.training_curves()
         self.ablations()
         self.sweeps()
         if any(self.results.tasks[t].references for t in self.tasks):
@@ -997,6 +1154,15 @@ class _Report:
         self.provenance()
         provenance = self.blocks
         self.blocks = self.summary() + final_blocks + provenance
+
+
+def reference_total_steps(ref: Reference) -> int | None:
+    """A reference's env steps over all its workers (per worker × workers if only that is given)."""
+    if ref.env_steps is not None:
+        return ref.env_steps
+    if ref.env_steps_per_worker is not None and ref.workers is not None:
+        return ref.env_steps_per_worker * ref.workers
+    return None
 
 
 def generate_report(

@@ -72,8 +72,13 @@ def sample_efficiency(
     ylabels: Mapping[str, str],
     colors: Mapping[str, tuple[float, float, float]],
     path: Path,
+    title: str = "Sample efficiency: mean over runs, shaded 95% bootstrap CI",
+    workers: Mapping[str, int] | None = None,
 ) -> Path:
-    """A panel per task: each method's mean score against env steps, 95% CI band, references."""
+    """A panel per task: each method's mean score against env steps, 95% CI band, references.
+
+    `workers` (task → the reference's worker count): such a panel gets a second x axis on top
+    in env steps per worker (total / workers), the axis the reference's own curves use."""
     tasks = list(curves)
     ncols = min(3, len(tasks))
     nrows = math.ceil(len(tasks) / ncols)
@@ -100,6 +105,13 @@ def sample_efficiency(
             ax.set_xlabel("env steps")
             ax.set_ylabel(ylabels.get(task, "score"))
             ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4))
+            n = (workers or {}).get(task)
+            if n:
+                top = ax.secondary_xaxis(
+                    "top", functions=(lambda x, n=n: x / n, lambda x, n=n: x * n)
+                )
+                top.set_xlabel(f"env steps per worker (÷ {n}, as the reference's)", fontsize=8)
+                top.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4))
         for ax in list(axes.flat)[len(tasks) :]:
             ax.set_visible(False)
         fig.legend(
@@ -110,7 +122,7 @@ def sample_efficiency(
             fontsize=9,
             frameon=False,
         )
-        fig.suptitle("Sample efficiency: mean over runs, shaded 95% bootstrap CI", fontsize=11)
+        fig.suptitle(title, fontsize=11)
     return save(fig, path)
 
 

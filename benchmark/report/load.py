@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from benchmark.store import RunFolder, read_eval_rows
+from benchmark.store import RunFolder, read_episode_rows, read_eval_rows
 from benchmark.tasks.base import Reference, Score, TaskSpec
 
 BASE_VARIANT = "base"
@@ -86,6 +86,13 @@ class CellRecord:
     successes: np.ndarray = field(default_factory=lambda: np.zeros(0))
     config: dict[str, Any] = field(default_factory=dict)
     provenance: dict[str, Any] = field(default_factory=dict)
+    episode_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    """episodes.csv: the env step at each training episode's end (empty: no log, older runs)."""
+    episode_returns: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    episode_successes: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """1/0 per training episode; NaN where the env reports no success."""
+    episode_problem: str = ""
+    """Why episodes.csv could not be read, if it could not (the run is scored without it)."""
 
     @property
     def method(self) -> str:
@@ -229,6 +236,16 @@ def _load_cell(results: Path, entry: Mapping[str, Any]) -> CellRecord:
             cell.successes = np.array([float(r["success"]) for r in rows])
         except (OSError, ValueError, KeyError) as error:
             problems.append(f"evals.csv unreadable ({error})")
+    if run.episodes.exists():  # training episodes (runs before the episode log have none)
+        try:
+            episodes = read_episode_rows(run.episodes)
+            cell.episode_steps = np.array([int(r["step"] or 0) for r in episodes], dtype=np.int64)
+            cell.episode_returns = np.array([float(r["return"] or 0.0) for r in episodes])
+            cell.episode_successes = np.array(
+                [np.nan if r["success"] is None else float(r["success"]) for r in episodes]
+            )
+        except (OSError, ValueError, KeyError) as error:
+            cell.episode_problem = f"episodes.csv unreadable ({error})"
     if run.done.exists():
         cell.status = "done"
         if not len(cell.steps):

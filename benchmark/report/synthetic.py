@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from benchmark.store import RunFolder, atomic_write_text, format_eval_rows, write_json
+from benchmark.store import EpisodeLog, RunFolder, atomic_write_text, format_eval_rows, write_json
 from benchmark.tasks.base import Reference, Score, TaskSpec
 
 CurveFn = Callable[[str, str, int, np.ndarray], np.ndarray]
@@ -98,6 +98,9 @@ class SyntheticSuite:
     statuses: Mapping[tuple[str, str, int], str] = field(default_factory=dict)
     """(method label, task, seed) → 'failed', 'unfinished' or 'missing' (default: done)."""
     description: str = "synthetic results with known score distributions"
+    episodes_per_interval: int = 0
+    """Training episodes per eval interval written to episodes.csv, their scores given by the
+    curve at each episode's end step (0: no episodes.csv, as runs before the episode log)."""
 
 
 def _labels(suite: SyntheticSuite, algorithm: str) -> list[tuple[str, dict[str, Any]]]:
@@ -118,6 +121,25 @@ def _to_eval(score: Score | None, value: float) -> tuple[float, float]:
     if score.kind == "success":
         return 0.0, value
     return score.low + value * (score.high - score.low), 0.0
+
+
+def _write_episodes(
+    run: RunFolder, suite: SyntheticSuite, task: SyntheticTask, method: str, seed: int, last: int
+) -> None:
+    length = suite.interval // suite.episodes_per_interval
+    ends = np.arange(length, last + 1, length, dtype=np.int64)
+    if not len(ends):
+        return
+    log = EpisodeLog(run.episodes)
+    log.open()
+    for i, (step, value) in enumerate(
+        zip(ends, suite.curve(method, task.name, seed, ends), strict=True)
+    ):
+        ret, success = _to_eval(task.score, float(value))
+        log.append(
+            {"step": int(step), "episode": i, "return": ret, "length": length, "success": success}
+        )
+    log.close()
 
 
 def write_synthetic_results(root: Path, suite: SyntheticSuite) -> Path:
@@ -197,6 +219,8 @@ def write_synthetic_results(root: Path, suite: SyntheticSuite) -> Path:
                             }
                         )
                     atomic_write_text(run.evals, format_eval_rows(rows))
+                    if suite.episodes_per_interval:
+                        _write_episodes(run, suite, task, method, seed, int(steps[n - 1]))
                     if status == "done":
                         write_json(run.done, {"steps": budget, "evaluations": n})
                     elif status == "failed":

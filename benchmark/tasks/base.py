@@ -39,7 +39,12 @@ class Score:
 
 @dataclass(frozen=True)
 class Reference:
-    """A published number to draw beside ours."""
+    """A published number to draw beside ours, with what it measures and where it was read.
+
+    Reports compare like with like: a `measure="training"` number (returns of the training
+    episodes, with the exploring policy) goes beside our training-episode curves, an `"eval"`
+    number beside our evaluations; an `"unspecified"` one (the source does not say) only into
+    the table."""
 
     source: str
     """Paper or repository, e.g. 'ReSkill (Rana et al., CoRL 2022), Fig. 4'."""
@@ -48,8 +53,18 @@ class Reference:
     metric: Literal["return", "success"]
     value: float
     env_steps: int | None = None
-    """The budget at which it was read, where the source says."""
+    """Total env steps (over all workers) at which it was read, where the source says."""
     note: str = ""
+    measure: Literal["eval", "training", "unspecified"] = "eval"
+    """What the number is of: evaluation episodes, training episodes, or not stated."""
+    read_from: Literal["table", "figure", "text"] = "table"
+    """Where it comes from: a table, read off a figure (approximate), or the paper's text."""
+    env_steps_per_worker: int | None = None
+    """The same point in one worker's env steps (distributed references plot per worker)."""
+    workers: int | None = None
+    """Parallel workers (processes) the reference trained with, where known (ReSkill: 15 MPI
+    workers, each with its own env, whose curves show one worker's episodes against its own
+    step count)."""
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,9 @@ VERSION = "1"
 version enters the dataset keys)."""
 _SOURCE = "reward bound × horizon (the reward is paid every step its condition holds)"
 _RESKILL = "ReSkill (Rana et al., CoRL 2022)"
+RESKILL_WORKERS = 15
+"""ReSkill trains with 15 MPI workers, each with its own env (as `algorithms.reskill`'s
+`gate_workers`); its learning curves show one worker's training episodes against its own steps."""
 
 
 def _factory(cls: type[envs.FetchEnv]) -> Callable[[], gym.Env]:
@@ -80,7 +83,22 @@ register_task(
                 "reskill",
                 "return",
                 10.0,
-                note="about 10 average return; the ReSkill paper reports over 15",
+                note="about 10 average return; whether DSR's figure shows training or "
+                "evaluation episodes, and at which env steps, is not recorded here",
+                measure="unspecified",
+                read_from="figure",
+            ),
+            Reference(
+                _RESKILL,
+                "reskill",
+                "return",
+                15.0,
+                note="'over 15' average return (a lower bound); ReSkill's curves are the "
+                "training episodes of one of its 15 MPI workers; the env steps it was read at "
+                "are not recorded here",
+                measure="training",
+                read_from="text",
+                workers=RESKILL_WORKERS,
             ),
         ),
     )
