@@ -331,11 +331,19 @@ class DSR(HierarchicalPPO):
         info["rnd_error_scale"] = float(rnd.error_scale)
 
 
-register_algorithm("dsr")(DSR)
+register_algorithm(
+    "dsr",
+    probe_overrides={"hl_steps_per_epoch": 100},
+    probe_steps=1000,
+    warmup_env_steps=lambda config: config.hl_steps_per_epoch * config.skills.resolve().horizon,
+)(DSR)
 register_algorithm(
     "direct_refinement",
     preset={"refinement": "direct"},
     summary="DirectRefinement (residual reading): DSR with the residual at weight 1 (no RND).",
+    probe_overrides={"hl_steps_per_epoch": 100},
+    probe_steps=1000,
+    warmup_env_steps=lambda config: config.hl_steps_per_epoch * config.skills.resolve().horizon,
 )(DSR)
 register_algorithm(
     "direct_refinement_decoder",
@@ -344,9 +352,15 @@ register_algorithm(
         "DirectRefinement (decoder reading): DSR fine-tuning a copy of the skill decoder as its "
         "low-level policy, no residual network, no RND."
     ),
+    probe_overrides={"hl_steps_per_epoch": 100},
+    probe_steps=1000,
+    warmup_env_steps=lambda config: config.hl_steps_per_epoch * config.skills.resolve().horizon,
 )(DSR)
 register_algorithm(
     "no_refinement",
     preset={"refinement": "none"},
     summary="NoRefinement: DSR with the frozen skills alone (no residual).",
+    probe_overrides={"hl_steps_per_epoch": 100},
+    probe_steps=1000,
+    warmup_env_steps=lambda config: config.hl_steps_per_epoch * config.skills.resolve().horizon,
 )(DSR)

@@ -10,6 +10,11 @@ An entry may also be a fixed configuration of another class (`preset`), e.g. an 
 preset={...})(DSR)`. Per-task defaults from the papers go in `task_defaults`; a suite's overrides
 apply on top of them. Packages outside this repository register through the entry-point group
 `benchmark.algorithms` (see README, "Adding an algorithm").
+
+An entry may carry a cost hint (`probe_overrides`, `probe_steps`, `warmup_env_steps`): how
+`benchmark.cost` times the algorithm's training with a probe of a few thousand env steps when its
+updates start late (a warm-up) or come rarely (an epoch of 30,000 env steps). Without one, the
+probe times the cell's own config for `DEFAULT_PROBE_STEPS` env steps.
 """
 
 from __future__ import annotations
@@ -23,6 +28,45 @@ from benchmark.registry import Registry, import_module
 
 A = TypeVar("A", bound=type[Algorithm])
 
+DEFAULT_PROBE_STEPS = 1000
+"""Env steps a cost probe times when the entry gives no `probe_steps`."""
+
+
+def _no_warmup(config: Any) -> int:
+    return 0
+
+
+@dataclass(frozen=True)
+class CostHint:
+    """How `benchmark.cost` measures an algorithm's training speed with a short probe.
+
+    The probe trains the cell's config with `probe_overrides` applied for
+    `warmup_env_steps(probe config) + probe_steps` env steps, and times the warm-up part and the
+    `probe_steps` after it apart. A cell's training time is then its own config's warm-up
+    (`warmup_env_steps(cell config)` env steps) at the warm-up rate plus the rest at the steady
+    rate.
+    """
+
+    probe_overrides: Mapping[str, Any] = field(default_factory=dict)
+    """Config values for the probe that bring the steady state (updates at their usual rate per
+    env step) within a few hundred env steps: a short warm-up, a short update period. They
+    should leave the cost of the steady state's env steps about the same."""
+    probe_steps: int = DEFAULT_PROBE_STEPS
+    """Env steps the probe times after its warm-up: whole update periods of the probe's config."""
+    warmup_env_steps: Callable[[Any], int] = _no_warmup
+    """Env steps of a config (an instance of the entry's config class) before its steady state,
+    e.g. random actions before the first update, or a first epoch of acting only."""
+
+    def probe_config(self, config: AlgorithmConfig) -> AlgorithmConfig:
+        """`config` with the probe's overrides (a preset's fixed values may be among them).
+
+        Raises pydantic's ValidationError, or TypeError/ValueError from `warmup_env_steps`."""
+        probe = type(config).model_validate({**config.model_dump(), **self.probe_overrides})
+        for checked in (config, probe):
+            if int(self.warmup_env_steps(checked)) < 0:
+                raise ValueError(f"warmup_env_steps gave a negative count for {checked!r}")
+        return probe
+
 
 @dataclass(frozen=True)
 class AlgorithmEntry:
@@ -34,6 +78,8 @@ class AlgorithmEntry:
     """Per-task config defaults (task name -> values), from the papers."""
     summary: str | None = None
     """One line for `benchmark list`; default: the first line of the class docstring."""
+    cost_hint: CostHint = field(default_factory=CostHint)
+    """How a short probe times this entry's training (`benchmark.cost`)."""
 
     @property
     def config_class(self) -> type[AlgorithmConfig]:
@@ -86,19 +132,27 @@ def register_algorithm(
     preset: Mapping[str, Any] | None = None,
     task_defaults: Mapping[str, Mapping[str, Any]] | None = None,
     summary: str | None = None,
+    probe_overrides: Mapping[str, Any] | None = None,
+    probe_steps: int = DEFAULT_PROBE_STEPS,
+    warmup_env_steps: Callable[[Any], int] = _no_warmup,
 ) -> Callable[[A], A]:
     """Class decorator adding an algorithm to the registry under `name` (`summary`: its line in
-    `benchmark list`, e.g. for a preset entry; default the class docstring's first line)."""
+    `benchmark list`, e.g. for a preset entry; default the class docstring's first line).
+    `probe_overrides`, `probe_steps` and `warmup_env_steps` make its `CostHint` (see there)."""
 
     def decorate(cls: A) -> A:
         if not (isinstance(cls, type) and issubclass(cls, Algorithm)):
             raise TypeError(f"@register_algorithm({name!r}) must decorate an Algorithm subclass")
         if not hasattr(cls, "config_class"):
             raise TypeError(f"{cls.__name__} must set `config_class`")
-        entry = AlgorithmEntry(name, cls, dict(preset or {}), dict(task_defaults or {}), summary)
-        # A preset or task default that does not validate is a bug: fail at import, not mid-suite.
+        hint = CostHint(dict(probe_overrides or {}), probe_steps, warmup_env_steps)
+        entry = AlgorithmEntry(
+            name, cls, dict(preset or {}), dict(task_defaults or {}), summary, hint
+        )
+        # A preset, task default or cost hint that does not validate is a bug: fail at import,
+        # not mid-suite.
         for task in [None, *entry.task_defaults]:
-            entry.make_config({}, task)
+            hint.probe_config(entry.make_config({}, task))
         ALGORITHMS.add(name, entry)
         return cls
 

@@ -67,7 +67,12 @@ class SACConfig(AlgorithmConfig):
     """Log training diagnostics every this many updates (ours; CleanRL logs every 100 steps)."""
 
 
-@register_algorithm("sac")
+@register_algorithm(
+    "sac",
+    probe_overrides={"learning_starts": 200},
+    probe_steps=150,
+    warmup_env_steps=lambda config: config.learning_starts,
+)
 class SAC(Algorithm):
     """Soft actor-critic with twin critics and automatic entropy tuning (flat baseline)."""
 

@@ -418,6 +418,9 @@ _BLOCK_TASKS = ("table_cleanup", "slippery_push", "pyramid_stack", "place_multig
     # SPiRL: δ = 5 for block stacking (the block family's tasks). The reference gives no δ for the
     # hook family, which keeps the field's default.
     task_defaults={f"reskill/{name}": {"target_divergence": 5.0} for name in _BLOCK_TASKS},
+    probe_overrides={"warmup_hl_steps": 20},
+    probe_steps=500,
+    warmup_env_steps=lambda config: config.warmup_hl_steps * config.skills.resolve().horizon,
 )
 class SPiRL(Algorithm):
     """SPiRL: high-level SAC over skills regularised toward the learned skill prior (KL)."""
