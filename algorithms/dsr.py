@@ -54,7 +54,7 @@ of the paper, not from the discussion: unconfirmed.
    epoch's mean error, so c stays a fixed fraction of the error of the moment; measured mean
    weight per epoch 0.1-0.3 on SlipperyPush and TableCleanup); `fixed` uses the raw error, which
    our predictor drives far below c within an epoch or two, so that w ≈ 1 everywhere, i.e.
-   DirectRefinement (measured: README, "Known gaps").
+   DirectRefinement (measured: `docs/known-gaps.md`).
 7. DirectRefinement, "directly refining skills embedded in a shared parametric low-level policy"
    (a summary of the paper; not in the discussion), has two readings, both registered:
    `direct_refinement` (refinement "direct"), the residual at w ≡ 1; and

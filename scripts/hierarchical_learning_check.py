@@ -7,7 +7,7 @@ window per episode; built once into the artifact store, ~20 min of data collecti
 training on 2 cores, and reused after) and a budget that fits under 30 minutes per run on one of two
 cores (~12 min each here), then prints each run's evaluation curve and passes a run if the mean
 return of its last three evaluations beats its step-0 return by `--margin`. With 4,000 episodes
-(`--episodes 4000`) every run failed; see the README's "Known gaps" for the measured curves.
+(`--episodes 4000`) every run failed; see `docs/known-gaps.md` for the measured curves.
 
     python scripts/hierarchical_learning_check.py                 # the check (4 runs, 2 at a time)
     python scripts/hierarchical_learning_check.py --budget 2000 --episodes 12 --epochs 1 \\

@@ -6,7 +6,7 @@ of one window per episode: ~5 h of training on 2 cores; `--skill-set epoch_cycle
 of that; built once into the artifact store and reused after) and a budget of 250k env steps (the
 preset's warm-up of 5,000 high-level steps is ~50k of them), then prints the evaluation curve and
 passes if the mean return of the last three evaluations beats step 0's by `--margin`. With 4,000
-episodes (`--episodes 4000`) the check failed; see the README.
+episodes (`--episodes 4000`) the check failed; see `docs/known-gaps.md`.
 
     python scripts/spirl_learning_check.py          # the check
     python scripts/spirl_learning_check.py --episodes 12 --epochs 1 --budget 300 --margin -1
