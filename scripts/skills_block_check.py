@@ -1,7 +1,7 @@
 """Skill model on the ReSkill block dataset: held-out reconstruction, prior NLL, closed-loop replay.
 
     python scripts/skills_block_check.py --episodes 4000 --workers 2 --set validation_segments=2000
-    # the model that meets the 70% replay target (`docs/findings/skills-block-data.md`; earlier presets):
+    # the earlier model that met the 70% replay target (docs/findings/skills-block-data.md):
     python scripts/skills_block_check.py --episodes 40000 --preset spirl \
         --set validation_segments=2000 --set lr_schedule=cosine --set beta=0.001
 
