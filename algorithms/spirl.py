@@ -1,10 +1,10 @@
 """SPiRL: skill-prior RL (Pertsch et al., CoRL 2020), on the shared skill stage and the SAC core.
 
-Facts from `shared/reference/algorithms.md`, "SPiRL", and closed-loop SPiRL's RL code (clvrai/spirl
-`spirl/rl/train.py`, `rl/components/sampler.py`, `rl/components/agent.py`, `rl/agents/ac_agent.py`,
+Facts from closed-loop SPiRL's RL code (clvrai/spirl `spirl/rl/train.py`,
+`rl/components/sampler.py`, `rl/components/agent.py`, `rl/agents/ac_agent.py`,
 `rl/agents/prior_sac_agent.py`, `rl/policies/prior_policies.py`, `configs/hrl/block_stacking/
-spirl_cl/conf.py`); every config field names its source, and "ours" marks a choice the reference
-does not make. No code is taken from SPiRL's repository.
+spirl_cl/conf.py`; `docs/fidelity.md` has the table); every config field names its source, and
+"ours" marks a choice the reference does not make. No code is taken from SPiRL's repository.
 
 - The high level (HL) is a SAC over the skill latent z that acts at every episode start and then
   every H env steps; the skill is run by the frozen closed-loop decoder a_t = decoder(s_t, z).
