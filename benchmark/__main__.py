@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_BROKEN_PIPE = 141
+"""128 + SIGPIPE: what a shell reports for a writer whose reader left (`list --json | head`)."""
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -18,8 +21,28 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not hasattr(args, "handler"):
         parser.print_help()
         return EXIT_BAD_INPUT
-    code: int = args.handler(args)
+    try:
+        code: int = args.handler(args)
+        sys.stdout.flush()  # here, so that a closed pipe is seen here and not at exit
+    except KeyboardInterrupt:
+        print("\ninterrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
     return code
+
+
+def _silence_stdout() -> None:
+    """The reader of stdout is gone: point stdout at /dev/null so that the interpreter's own
+    flush at exit does not fail again (Python's documented remedy for SIGPIPE)."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # not a real file (tests capture it)
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
+    os.close(devnull)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -145,13 +168,21 @@ def _cmd_run(args: argparse.Namespace) -> int:
     )
     # absolute: pool workers and Ray nodes may not share this process's working directory
     options = RunOptions(suite.checkpoint.keep, args.artifacts.resolve())
-    if args.launcher == "ray":
-        from benchmark.launchers.display import Display
-        from benchmark.launchers.ray_launcher import launch_ray
+    try:
+        if args.launcher == "ray":
+            from benchmark.launchers.display import Display
+            from benchmark.launchers.ray_launcher import launch_ray
 
-        summary = launch_ray(cells, results, options, Display(len(cells)))
-    else:
-        summary = launch(cells, results, workers=args.workers, options=options)
+            summary = launch_ray(cells, results, options, Display(len(cells)))
+        else:
+            summary = launch(cells, results, workers=args.workers, options=options)
+    except KeyboardInterrupt:  # the second Ctrl-C: the runs were killed at once
+        print(
+            "\ninterrupted at once: each run's last checkpoint remains; run the same command "
+            "again to resume",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
     done = summary.count("done") + summary.count("skipped")
     print(
         f"{done}/{len(cells)} cells done ({summary.count('skipped')} were done already), "
@@ -225,3 +256,18 @@ def _type_name(annotation: Any) -> str:
 
 if __name__ == "__main__":
     sys.exit(main())
+    failures = _plugin_failures(args.what)
+    if failures:  # each was named on stderr when it failed; --json lists them too
+        listing["plugin_failures"] = failures
+def _plugin_failures(what: str | None) -> list[dict[str, str]]:
+    """The entry points that failed to import, of the registries `list` looked at."""
+    from dataclasses import asdict
+
+    from algorithms.registry import ALGORITHMS
+    from benchmark.tasks import TASKS
+
+    failures = [*ALGORITHMS.plugin_failures] if what in (None, "algorithms") else []
+    failures += TASKS.plugin_failures if what in (None, "tasks") else []
+    return [{**asdict(f), "message": str(f)} for f in failures]
+
+

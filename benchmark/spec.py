@@ -32,7 +32,14 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
 
 from algorithms.registry import get_algorithm
 from benchmark.registry import UnknownNameError
@@ -40,14 +47,21 @@ from benchmark.tasks import get_task
 
 
 class SuiteError(ValueError):
-    """A suite that cannot run. `problems` holds (key path, message) pairs."""
+    """A suite that cannot run. `problems` holds (key path, message) pairs; `sources` names,
+    problem by problem, what to blame: the file, or the `--set KEY=VALUE` that set the key."""
 
-    def __init__(self, source: str, problems: Sequence[tuple[str, str]]) -> None:
+    def __init__(
+        self,
+        source: str,
+        problems: Sequence[tuple[str, str]],
+        sources: Sequence[str] | None = None,
+    ) -> None:
         self.source = source
         self.problems = list(problems)
+        self.sources = list(sources) if sources is not None else [source] * len(self.problems)
         lines = [
-            f"{source}: {path}: {message}" if path else f"{source}: {message}"
-            for path, message in self.problems
+            f"{where}: {path}: {message}" if path else f"{where}: {message}"
+            for where, (path, message) in zip(self.sources, self.problems, strict=True)
         ]
         super().__init__("\n".join(lines))
 
@@ -124,16 +138,26 @@ class Variant(_Strict):
         return self
 
 
+MAX_SEED = 2**32 - 1
+"""Seeds are 0..2**32-1 (numpy's legacy global seeding and SeedSequence take no negative seed)."""
+MAX_SEEDS = 10_000
+"""The largest seed count `seeds: N` may give (a typo like `seeds: 1000000` is not a plan)."""
+
+
 class Suite(_Strict):
-    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
-    """Suite name; results go to results/<name>/ by default. Defaults to the file's stem."""
+    name: Annotated[
+        str, Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+    ]
+    """Suite name; results go to results/<name>/ by default. Defaults to the file's stem.
+    Letters, digits, '_', '.', '-', starting with a letter or digit (it names a folder: never
+    '.' or '..')."""
     description: str = ""
     tasks: Annotated[list[str], Field(min_length=1)]
     """Registry names of the tasks (`python -m benchmark list`)."""
     algorithms: Annotated[dict[str, dict[str, Any]], Field(min_length=1)]
     """Registry name -> config overrides (an empty mapping for the published defaults)."""
-    seeds: Annotated[list[int], Field(min_length=1)]
-    """Seeds of every cell (a count N in the file means 0..N-1)."""
+    seeds: Annotated[list[Annotated[int, Field(ge=0, le=MAX_SEED)]], Field(min_length=1)]
+    """Seeds of every cell, each in 0..2**32-1 (a count N in the file means 0..N-1)."""
     budget: Annotated[int, Field(gt=0)]
     """Env steps per run."""
     eval: EvalSettings
@@ -144,53 +168,68 @@ class Suite(_Strict):
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     """Torch device of the runs; 'auto' takes CUDA when available."""
 
-    @model_validator(mode="before")
+    @field_validator("seeds", mode="before")
     @classmethod
-    def _expand_seed_count(cls, data: Any) -> Any:
-        if (
-            isinstance(data, dict)
-            and isinstance(data.get("seeds"), int)
-            and not isinstance(data.get("seeds"), bool)
-        ):
-            count = data["seeds"]
-            if count <= 0:
-                raise ValueError("seeds: a seed count must be positive")
-            data = {**data, "seeds": list(range(count))}
-        return data
+    def _expand_seed_count(cls, value: Any) -> Any:
+        if isinstance(value, int) and not isinstance(value, bool):
+            if value <= 0:
+                raise ValueError(f"a seed count must be positive (got {value})")
+            if value > MAX_SEEDS:
+                raise ValueError(f"a seed count is at most {MAX_SEEDS} (got {value})")
+            return list(range(value))
+        return value
 
 
 # ----------------------------------------------------------------------------------------------
 # Loading
 
 
-def parse_set(assignments: Sequence[str]) -> list[tuple[list[str], Any]]:
-    """`KEY=VALUE` strings → (key path, YAML-parsed value). Raises SuiteError on a malformed one."""
-    parsed = []
+SetAssignment = tuple[list[str], Any, str]
+"""A parsed `--set`: (key path, YAML-parsed value, the original `KEY=VALUE` text)."""
+
+
+def _set_source(text: str, file: str = "") -> str:
+    return f"--set {text}" + (f" (applied to {file})" if file else "")
+
+
+def parse_set(assignments: Sequence[str]) -> list[SetAssignment]:
+    """`KEY=VALUE` strings → (key path, YAML-parsed value, text). SuiteError lists every bad one."""
+    parsed: list[SetAssignment] = []
+    problems: list[tuple[str, str]] = []
+    sources: list[str] = []
     for text in assignments:
         key, sep, value = text.partition("=")
         if not sep or not key or any(not part for part in key.split(".")):
-            raise SuiteError(
-                "--set", [(text, "expected KEY=VALUE with a dotted KEY, e.g. budget=2000")]
-            )
+            problems.append(("", "expected KEY=VALUE with a dotted KEY, e.g. budget=2000"))
+            sources.append(_set_source(text))
+            continue
         try:
-            parsed.append((key.split("."), yaml.safe_load(value)))
+            parsed.append((key.split("."), yaml.safe_load(value), text))
         except yaml.YAMLError as error:
-            raise SuiteError("--set", [(key, f"value is not valid YAML: {error}")]) from error
+            problems.append((key, f"value is not valid YAML: {_yaml_problem(error)}"))
+            sources.append(_set_source(text))
+    if problems:
+        raise SuiteError("--set", problems, sources)
     return parsed
 
 
-def apply_set(
-    raw: dict[str, Any], assignments: Sequence[tuple[list[str], Any]], source: str
-) -> None:
-    """Set each key path in the raw suite mapping (creating mappings; numeric parts index lists)."""
-    for path, value in assignments:
+def apply_set(raw: dict[str, Any], assignments: Sequence[SetAssignment], source: str) -> None:
+    """Set each key path in the raw suite mapping (creating mappings; numeric parts index lists).
+
+    A path that cannot be set is blamed on its `--set` (`source` is the suite file)."""
+    problems: list[tuple[str, str]] = []
+    sources: list[str] = []
+    for path, value, text in assignments:
+        blame = _set_source(text, source)
         node: Any = raw
         for depth, part in enumerate(path):
             last = depth == len(path) - 1
             where = ".".join(path[: depth + 1])
             if isinstance(node, list):
                 if not part.isdigit() or int(part) >= len(node):
-                    raise SuiteError(source, [(where, f"no list item {part!r} (--set)")])
+                    problems.append((where, f"no list item {part!r} (the list has {len(node)})"))
+                    sources.append(blame)
+                    break
                 if last:
                     node[int(part)] = value
                 else:
@@ -203,9 +242,41 @@ def apply_set(
                         node[part] = {}
                     node = node[part]
             else:
-                raise SuiteError(
-                    source, [(where, f"cannot set a key inside a {type(node).__name__} (--set)")]
-                )
+                problems.append((where, f"cannot set a key inside a {_kind_of(node)}"))
+                sources.append(blame)
+                break
+    if problems:
+        raise SuiteError(source, problems, sources)
+
+
+def _kind_of(value: Any) -> str:
+    """A YAML reader's name for a parsed value's type."""
+    if value is None:
+        return "null"
+    for kind, name in (
+        (bool, "boolean"),
+        (int, "number"),
+        (float, "number"),
+        (str, "string"),
+        (list, "list"),
+        (dict, "mapping"),
+    ):
+        if isinstance(value, kind):
+            return name
+    return type(value).__name__
+
+
+def _yaml_problem(error: yaml.YAMLError) -> str:
+    """A YAML error in one line, located by line and column (not by PyYAML's stream name)."""
+    if isinstance(error, yaml.MarkedYAMLError):
+        mark = error.problem_mark or error.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
+        what = "; ".join(str(p) for p in (error.context, error.problem) if p)
+        return where + (what or type(error).__name__)
+    return " ".join(str(error).split())
+
+
+_REQUIRED_KEYS = "tasks, algorithms, seeds, budget, eval"
 
 
 def read_suite_file(path: Path) -> dict[str, Any]:
@@ -215,37 +286,124 @@ def read_suite_file(path: Path) -> dict[str, Any]:
         text = Path(path).read_text()
     except FileNotFoundError:
         raise SuiteError(source, [("", "no such file")]) from None
+    except IsADirectoryError:
+        raise SuiteError(source, [("", "is a folder, not a suite file")]) from None
     except (OSError, UnicodeDecodeError) as error:
         raise SuiteError(source, [("", f"cannot read the file ({error})")]) from None
     try:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as error:
-        raise SuiteError(source, [("", f"not valid YAML: {error}")]) from None
+        raise SuiteError(source, [("", f"not valid YAML: {_yaml_problem(error)}")]) from None
+    except RecursionError:
+        raise SuiteError(source, [("", "not valid YAML: nested too deeply")]) from None
+    if raw is None:
+        raise SuiteError(
+            source, [("", "the file is empty; a suite needs at least: " + _REQUIRED_KEYS)]
+        )
     if not isinstance(raw, dict):
         raise SuiteError(
-            source, [("", f"expected a mapping at the top level, got {type(raw).__name__}")]
+            source,
+            [("", f"expected a mapping of suite keys ({_REQUIRED_KEYS}), got a {_kind_of(raw)}")],
         )
     return raw
 
 
 def load_suite(path: Path | str, set_values: Sequence[str] = ()) -> Suite:
-    """Read, override, and fully validate a suite file. Raises SuiteError; never runs anything."""
+    """Read, override, and fully validate a suite file. Raises SuiteError; never runs anything.
+
+    Every problem is listed at once, each blamed on the file or on the `--set` that made it."""
     path = Path(path)
     raw = read_suite_file(path)
+    named = "name" in raw
     raw.setdefault("name", path.stem)
-    apply_set(raw, parse_set(set_values), str(path))
-    return validate_suite(raw, str(path))
+    assignments = parse_set(set_values)
+    apply_set(raw, assignments, str(path))
+    try:
+        return validate_suite(raw, str(path), assignments)
+    except SuiteError as error:
+        if named:
+            raise
+        problems = [
+            (key, f"{message} (the default name is the file's stem: set `name:`)")
+            if key == "name" and where == str(path)
+            else (key, message)
+            for where, (key, message) in zip(error.sources, error.problems, strict=True)
+        ]
+        raise SuiteError(error.source, problems, error.sources) from None
 
 
-def validate_suite(raw: Mapping[str, Any], source: str) -> Suite:
+def validate_suite(
+    raw: Mapping[str, Any], source: str, assignments: Sequence[SetAssignment] = ()
+) -> Suite:
+    """The validated suite, or SuiteError with every problem: schema errors and, for whatever
+    parts of the file are well-formed, unknown names and bad overrides too."""
     try:
         suite = Suite.model_validate(raw)
     except ValidationError as error:
-        raise SuiteError(source, [_describe(e, Suite) for e in error.errors()]) from None
+        problems = [_describe(e, Suite) for e in error.errors()]
+        problems += [p for p in _check_raw_names(raw) if p not in problems]
+        raise SuiteError(source, problems, _blame(problems, source, assignments)) from None
     problems = _check_names_and_overrides(suite)
     if problems:
-        raise SuiteError(source, problems)
+        raise SuiteError(source, problems, _blame(problems, source, assignments))
     return suite
+
+
+def _blame(
+    problems: Sequence[tuple[str, str]], source: str, assignments: Sequence[SetAssignment]
+) -> list[str]:
+    """Per problem: the last `--set` whose key is the problem's key, inside it or around it."""
+
+    def within(inner: str, outer: str) -> bool:
+        return inner == outer or inner.startswith((outer + ".", outer + "["))
+
+    out = []
+    for path, _ in problems:
+        blamed = source
+        for keys, _, text in assignments:
+            key = _loc([int(k) if k.isdigit() else k for k in keys])
+            if path and (within(path, key) or within(key, path)):
+                blamed = _set_source(text, source)
+        out.append(blamed)
+    return out
+
+
+def _check_raw_names(raw: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """Unknown names and bad overrides in the well-formed parts of a suite that failed its schema
+    (so that a schema error elsewhere does not hide them)."""
+    problems: list[tuple[str, str]] = []
+    tasks = raw.get("tasks")
+    if isinstance(tasks, list):
+        for i, task in enumerate(tasks):
+            if isinstance(task, str):
+                problems += _check_task(i, task)
+    algorithms = raw.get("algorithms")
+    if isinstance(algorithms, dict):
+        for name, overrides in algorithms.items():
+            if not isinstance(name, str):
+                continue
+            try:
+                get_algorithm(name)
+            except UnknownNameError as error:
+                problems.append((f"algorithms.{name}", _unknown(error)))
+                continue
+            if isinstance(overrides, dict) and all(isinstance(k, str) for k in overrides):
+                problems += check_overrides(name, overrides, f"algorithms.{name}")
+    return problems
+
+
+def _check_task(i: int, task: str) -> list[tuple[str, str]]:
+    try:
+        get_task(task)
+    except UnknownNameError as error:
+        return [(f"tasks[{i}]", _unknown(error))]
+    except Exception as error:  # a task family that cannot build this name says why
+        return [(f"tasks[{i}]", f"task {task!r} cannot be used: {_one_line(error)}")]
+    return []
+
+
+def _one_line(error: BaseException) -> str:
+    return " ".join(str(error).split()) or type(error).__name__
 
 
 def _loc(loc: Sequence[Any]) -> str:
@@ -273,11 +431,19 @@ def _describe(error: Mapping[str, Any], model: type[BaseModel] | None) -> tuple[
         return path, f"unknown key{hint}"
     if error["type"] == "missing":
         return path, "required key is missing"
+    if error["type"] == "string_pattern_mismatch":
+        return path, (
+            "expected letters, digits, '_', '.' or '-'"
+            + (", starting with a letter or digit" if "^[A-Za-z0-9][" in str(error["msg"]) else "")
+            + f" (got {error.get('input')!r})"
+        )
+    message = str(error["msg"]).removeprefix("Value error, ")
+    if error["type"] == "value_error":  # our own validators' messages say what they got
+        return path, message
     got = error.get("input")
-    shown = (
-        repr(got) if not isinstance(got, dict | list) or len(repr(got)) < 60 else type(got).__name__
-    )
-    return path, f"{error['msg']} (got {shown})"
+    text = repr(got)
+    shown = text if len(text) < 60 else f"a {_kind_of(got)}"
+    return path, f"{message} (got {shown})"
 
 
 def _is_union_tag(part: Any) -> bool:
@@ -312,12 +478,16 @@ def _model_in(annotation: Any) -> type[BaseModel] | None:
 def _check_names_and_overrides(suite: Suite) -> list[tuple[str, str]]:
     problems: list[tuple[str, str]] = []
     for i, task in enumerate(suite.tasks):
-        try:
-            get_task(task)
-        except UnknownNameError as error:
-            problems.append((f"tasks[{i}]", _unknown(error)))
-        except Exception as error:  # a task family that cannot build this name says why
-            problems.append((f"tasks[{i}]", f"task {task!r} cannot be used: {error}"))
+        problems += _check_task(i, task)
+    if suite.eval.interval > suite.budget:
+        problems.append(
+            (
+                "eval.interval",
+                f"{suite.eval.interval} is larger than the budget ({suite.budget}): only steps 0 "
+                f"and {suite.budget} would be evaluated; lower eval.interval (e.g. --set "
+                f"eval.interval={max(1, suite.budget // 4)})",
+            )
+        )
     skill_users = [name for name in suite.algorithms if _needs_skills(name)]
     for i, task in enumerate(suite.tasks):
         family = _data_family(task)
@@ -396,8 +566,21 @@ def did_you_mean(options: Sequence[str]) -> str:
 
 
 def _unknown(error: UnknownNameError) -> str:
-    hint = did_you_mean(error.suggestions)
-    return f"unknown {error.kind} {error.name!r}{hint} (see `python -m benchmark list`)"
+    hint = did_you_mean([s for s in error.suggestions if _usable(error.kind, s)])
+    listed = " (see `python -m benchmark list`)"
+    return f"unknown {error.kind} {error.name!r}{hint}{listed}{error.plugin_note}"
+
+
+def _usable(kind: str, name: str) -> bool:
+    """Whether a suggested name can be used here (a gymnasium id may need jax, or be discrete)."""
+    try:
+        if kind == "task":
+            get_task(name)
+        else:
+            get_algorithm(name)
+    except Exception:
+        return False
+    return True
 
 
 def check_overrides(
