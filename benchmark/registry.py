@@ -11,21 +11,61 @@ from __future__ import annotations
 import difflib
 import importlib
 import importlib.metadata
-from collections.abc import Callable, Iterator
+import multiprocessing
+import sys
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
 from typing import Generic, TypeVar
 
 T = TypeVar("T")
 
 
+@dataclass(frozen=True)
+class PluginFailure:
+    """An installed entry point whose import raised: named, with its error in one line."""
+
+    group: str
+    name: str
+    value: str
+    """What the entry point names (`module` or `module:object`)."""
+    distribution: str
+    """The installed distribution that declares it, with its version."""
+    error: str
+
+    def __str__(self) -> str:
+        return (
+            f"plugin {self.name!r} ({self.group} = {self.value!r}, from {self.distribution}) "
+            f"failed to import: {self.error}"
+        )
+
+
 class UnknownNameError(KeyError):
     """A name that no registry entry (and no resolver) knows."""
 
-    def __init__(self, kind: str, name: str, suggestions: list[str]) -> None:
+    def __init__(
+        self,
+        kind: str,
+        name: str,
+        suggestions: list[str],
+        plugin_failures: Sequence[PluginFailure] = (),
+    ) -> None:
         self.kind = kind
         self.name = name
         self.suggestions = suggestions
+        self.plugin_failures = list(plugin_failures)
         hint = f"; did you mean {', '.join(repr(s) for s in suggestions)}?" if suggestions else ""
-        super().__init__(f"unknown {kind} {name!r}{hint}")
+        super().__init__(f"unknown {kind} {name!r}{hint}{self.plugin_note}")
+
+    @property
+    def plugin_note(self) -> str:
+        """Which failed plugins may have provided the name ('' when none failed)."""
+        if not self.plugin_failures:
+            return ""
+        named = [f for f in self.plugin_failures if f.name == self.name]
+        if named:
+            return f"; the {named[0]}"
+        shown = "; ".join(str(f) for f in self.plugin_failures)
+        return f"; it may come from a plugin that could not be loaded: {shown}"
 
     def __str__(self) -> str:  # KeyError would quote the message
         return str(self.args[0])
@@ -40,6 +80,8 @@ class Registry(Generic[T]):
         self._entries: dict[str, T] = {}
         self._resolvers: dict[str, Callable[[str], T | None]] = {}
         self._plugins_loaded = False
+        self.plugin_failures: list[PluginFailure] = []
+        """Entry points of the group whose import raised (each is reported once, on stderr)."""
 
     def add(self, name: str, entry: T) -> T:
         """Register `entry` under `name`; registering the same name twice is a bug."""
@@ -53,12 +95,27 @@ class Registry(Generic[T]):
         self._resolvers[prefix] = resolve
 
     def load_plugins(self) -> None:
-        """Import every installed entry point of this registry's group (once)."""
+        """Import every installed entry point of this registry's group (once).
+
+        A plugin whose import raises is recorded in `plugin_failures`, named on stderr (by the
+        main process; pool workers stay quiet) and skipped: every other plugin still loads, and
+        a name only the failed plugin would have given is unknown, with the failure attached."""
         if self._plugins_loaded:
             return
         self._plugins_loaded = True
         for ep in importlib.metadata.entry_points(group=self.entry_point_group):
-            ep.load()  # importing the module runs its register decorators
+            try:
+                ep.load()  # importing the module runs its register decorators
+            except (Exception, SystemExit) as error:
+                failure = PluginFailure(
+                    self.entry_point_group, ep.name, ep.value, _distribution(ep), _line(error)
+                )
+                self.plugin_failures.append(failure)
+                if multiprocessing.parent_process() is None:
+                    print(
+                        f"warning: {failure}; its {self.kind}s are not available",
+                        file=sys.stderr,
+                    )
 
     def get(self, name: str) -> T:
         self.load_plugins()
@@ -69,7 +126,7 @@ class Registry(Generic[T]):
                 entry = resolve(name)
                 if entry is not None:
                     return self._entries.setdefault(name, entry)
-        raise UnknownNameError(self.kind, name, self.suggest(name))
+        raise UnknownNameError(self.kind, name, self.suggest(name), self.plugin_failures)
 
     def suggest(self, name: str) -> list[str]:
         return difflib.get_close_matches(name, self.names(), n=3, cutoff=0.5)
@@ -89,6 +146,18 @@ class Registry(Generic[T]):
 
     def __iter__(self) -> Iterator[str]:
         return iter(self.names())
+
+
+def _distribution(ep: importlib.metadata.EntryPoint) -> str:
+    dist = getattr(ep, "dist", None)
+    if dist is None:
+        return "an unknown distribution"
+    return f"{dist.metadata['Name']} {dist.version}"
+
+
+def _line(error: BaseException) -> str:
+    text = " ".join(str(error).split())
+    return f"{type(error).__name__}: {text}" if text else type(error).__name__
 
 
 def import_module(path: str) -> None:
