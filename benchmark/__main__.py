@@ -226,6 +226,9 @@ def _cmd_list(args: argparse.Namespace) -> int:
             }
     if args.what in (None, "tasks"):
         listing["tasks"] = {name: get_task(name).metadata() for name in task_names()}
+    failures = _plugin_failures(args.what)
+    if failures:  # each was named on stderr when it failed; --json lists them too
+        listing["plugin_failures"] = failures
     if args.json:
         print(json.dumps(listing, indent=2, default=str))
         return EXIT_OK
@@ -250,15 +253,6 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _type_name(annotation: Any) -> str:
-    return getattr(annotation, "__name__", None) or str(annotation).replace("typing.", "")
-
-
-if __name__ == "__main__":
-    sys.exit(main())
-    failures = _plugin_failures(args.what)
-    if failures:  # each was named on stderr when it failed; --json lists them too
-        listing["plugin_failures"] = failures
 def _plugin_failures(what: str | None) -> list[dict[str, str]]:
     """The entry points that failed to import, of the registries `list` looked at."""
     from dataclasses import asdict
@@ -271,3 +265,9 @@ def _plugin_failures(what: str | None) -> list[dict[str, str]]:
     return [{**asdict(f), "message": str(f)} for f in failures]
 
 
+def _type_name(annotation: Any) -> str:
+    return getattr(annotation, "__name__", None) or str(annotation).replace("typing.", "")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
