@@ -50,6 +50,11 @@ def _parser() -> argparse.ArgumentParser:
         prog="python -m benchmark",
         description="The reproducibility benchmark for skill-based RL.",
     )
+    from benchmark import __version__
+
+    parser.add_argument(
+        "--version", action="version", version=f"skillbench {__version__}", help="print the version"
+    )
     commands = parser.add_subparsers(metavar="COMMAND")
 
     run = commands.add_parser(

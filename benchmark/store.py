@@ -48,9 +48,37 @@ def file_sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
+def current_umask() -> int:
+    """This process's umask, read without changing it where the OS allows (Linux: /proc)."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)  # elsewhere: set and restore (briefly process-wide)
+    os.umask(mask)
+    return mask
+
+
+def _temp_file(path: Path) -> tuple[int, str]:
+    """A temporary file beside `path` (same filesystem: the rename is atomic) whose mode is what
+    `open()` would give a new file, 0o666 less the umask (mkstemp's own 0o600 would make every
+    written file private whatever the umask)."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        os.fchmod(fd, 0o666 & ~current_umask())
+    except BaseException:
+        os.close(fd)
+        os.unlink(tmp)
+        raise
+    return fd, tmp
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    fd, tmp = _temp_file(path)
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
@@ -228,7 +256,7 @@ class RunFolder:
                 "sha256": file_sha256(Path(payload_tmp)),
                 "bytes": os.path.getsize(payload_tmp),
             }
-            fd, final_tmp = tempfile.mkstemp(prefix=f".{self.checkpoint.name}.", dir=self.path)
+            fd, final_tmp = _temp_file(self.checkpoint)
             try:
                 with os.fdopen(fd, "wb") as out, open(payload_tmp, "rb") as payload:
                     out.write(json.dumps(header).encode() + b"\n")

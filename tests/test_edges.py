@@ -197,3 +197,46 @@ def test_bad_suite_exits_2_with_no_traceback_and_writes_nothing(case, tmp_path, 
     if set_values:
         assert f"{path}: budget" not in err, "a --set problem is not blamed on the file"
     assert sorted(tmp_path.rglob("*")) == before, "nothing written"
+
+
+# -- files readable by others: atomic writes honour the umask -------------------------------------
+
+
+@pytest.mark.parametrize(("umask", "mode"), [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_atomic_writes_honour_the_umask(tmp_path, umask, mode):
+    from benchmark.store import RunFolder, atomic_write_text, write_json
+
+    previous = os.umask(umask)
+    try:
+        atomic_write_text(tmp_path / "index.html", "<html></html>")
+        write_json(tmp_path / "suite.json", {"a": 1})
+        run = RunFolder(tmp_path / "run")
+        run.write_config({"seed": 0})
+        run.write_evals([])
+        written = ["index.html", "suite.json", "run/config.yaml", "run/evals.csv"]
+        for name in written:
+            assert (tmp_path / name).stat().st_mode & 0o777 == mode, name
+    finally:
+        os.umask(previous)
+
+
+# -- packaging: version, licence, typing marker ----------------------------------------------------
+
+
+def test_version_license_and_typing_markers(capsys):
+    import tomllib
+
+    from benchmark import __version__
+
+    with pytest.raises(SystemExit) as exited:
+        main(["--version"])
+    assert exited.value.code == 0
+    assert capsys.readouterr().out.strip() == f"skillbench {__version__}"
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())
+    assert project["project"]["version"] == __version__
+    assert project["project"]["license"] == {"text": "MIT"}
+    assert (REPO / "LICENSE").read_text().startswith("MIT License")
+    package_data = project["tool"]["setuptools"]["package-data"]
+    for package in ("benchmark", "algorithms"):
+        assert (REPO / package / "py.typed").exists()
+        assert "py.typed" in package_data[package]
