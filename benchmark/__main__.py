@@ -124,6 +124,11 @@ def _parser() -> argparse.ArgumentParser:
     from benchmark.tasks.reskill.cli import add_dataset_command
 
     add_report_command(commands)
+    from benchmark.status import add_status_command
+    from benchmark.verify import add_verify_command
+
+    add_status_command(commands)
+    add_verify_command(commands)
     add_dataset_command(commands)
     add_skills_command(commands)
     return parser

@@ -195,6 +195,8 @@ class _Session:
                 "final_return": last["return"],
                 "final_success": last["success"],
                 "wall_time": self.wall_time(),
+                # what the finished run's files hold: a later edit or truncation is detectable
+                "checksums": self.run.checksums(),
             }
         )
         if not keep_checkpoint and self.run.checkpoint.exists():

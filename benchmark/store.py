@@ -34,6 +34,8 @@ EVAL_COLUMNS = ("step", "return", "return_std", "success", "episode_length", "wa
 EPISODE_COLUMNS = ("step", "episode", "return", "length", "success")
 """episodes.csv's leading columns; an algorithm's per-episode extras follow them, sorted by name."""
 CHECKPOINT_FORMAT = "skillbench-checkpoint/1"
+CHECKSUMMED = ("config.yaml", "provenance.json", "evals.csv", "episodes.csv")
+"""The files of a finished run whose sha256 done.json records (`checksums`)."""
 
 
 class CorruptCheckpoint(RuntimeError):
@@ -300,6 +302,30 @@ class RunFolder:
         if self.failed.exists():
             self.failed.unlink()
         write_json(self.done, dict(summary))
+
+    def checksums(self) -> dict[str, str]:
+        """sha256 of each `CHECKSUMMED` file present (what done.json records at the end)."""
+        return {
+            name: file_sha256(self.path / name)
+            for name in CHECKSUMMED
+            if (self.path / name).is_file()
+        }
+
+    def modified_files(self) -> list[str]:
+        """Files of a finished run that changed (edited, truncated, removed) since done.json
+        recorded their checksums; [] for a run that is not done or recorded none (older runs)."""
+        if not self.done.exists():
+            return []
+        try:
+            recorded = read_json(self.done).get("checksums") or {}
+        except (OSError, ValueError, AttributeError):
+            return ["done.json"]
+        changed = []
+        for name, digest in sorted(recorded.items()):
+            path = self.path / name
+            if not path.is_file() or file_sha256(path) != digest:
+                changed.append(name)
+        return changed
 
     def status(self) -> str:
         """'done', 'failed', 'interrupted' (has a checkpoint or evals), or 'pending'."""

@@ -1,0 +1,77 @@
+"""`status` and `verify` on a small finished suite; done.json checksums catch later edits."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from benchmark import provenance
+from benchmark.__main__ import main
+from benchmark.store import RunFolder, read_json
+from tests.conftest import small_suite
+
+
+@pytest.fixture
+def finished(write_suite, tmp_path, monkeypatch):
+    """A finished two-seed suite (SAC, 600 env steps), run in this process. The commit is fixed:
+    other people commit to this checkout while the tests run."""
+    monkeypatch.setattr(provenance, "git_state", lambda root=None: {"sha": "abc", "dirty": False})
+    path = write_suite(small_suite(seeds=[0, 1]))
+    results = tmp_path / "results"
+    assert main(["run", str(path), "--results", str(results), "--workers", "1"]) == 0
+    return results
+
+
+def _folders(results):
+    return sorted(p for p in results.iterdir() if p.is_dir())
+
+
+def test_status_verify_and_checksums(finished, capsys):
+    results = finished
+    capsys.readouterr()
+    folders = _folders(results)
+    assert len(folders) == 2
+    done = read_json(folders[0] / "done.json")
+    assert set(done["checksums"]) == {"config.yaml", "provenance.json", "evals.csv", "episodes.csv"}
+
+    assert main(["status", str(results), "--json"]) == 0
+    cells = json.loads(capsys.readouterr().out)
+    assert [c["status"] for c in cells] == ["done", "done"]
+    assert all(c["last_step"] == 600 and c["final_return"] is not None for c in cells)
+    assert main(["status", str(results)]) == 0
+    assert "2 cells: 2 done" in capsys.readouterr().out
+
+    # a rerun of 400 env steps gives the same rows
+    assert main(["verify", str(results), "--sample", "2", "--steps", "400", "--seed", "1"]) == 0
+    out = capsys.readouterr().out
+    assert [line.split()[0] for line in out.splitlines()[:2]] == ["same", "same"], out
+    audit = read_json(results / "verify.json")
+    assert audit["ok"] and len(audit["cells"]) == 2 and audit["steps"] == 400
+
+    # one stored row edited: status says modified, verify shows the difference and exits 1
+    evals = folders[0] / "evals.csv"
+    lines = evals.read_text().splitlines()
+    fields = lines[2].split(",")  # the row of step 200
+    assert fields[0] == "200"
+    fields[1] = repr(float(fields[1]) + 1.0)
+    lines[2] = ",".join(fields)
+    evals.write_text("\n".join(lines) + "\n")
+    assert RunFolder(folders[0]).modified_files() == ["evals.csv"]
+    assert main(["status", str(results)]) == 0
+    assert "done (modified)" in capsys.readouterr().out
+    code = main(["verify", str(results), "--sample", "2", "--steps", "400", "--seed", "1"])
+    out = capsys.readouterr().out
+    assert code == 1, out
+    assert f"differs  {folders[0].name}" in out
+    assert "step 200: return stored" in out
+    assert "modified after it finished (checksums in done.json): evals.csv" in out
+    assert f"same     {folders[1].name}" in out
+    assert not read_json(results / "verify.json")["ok"]
+
+
+def test_verify_needs_a_finished_cell(tmp_path, capsys):
+    (tmp_path / "suite.json").write_text(json.dumps({"cells": []}))
+    assert main(["verify", str(tmp_path)]) == 2
+    assert "no finished cell" in capsys.readouterr().err
+    assert main(["status", str(tmp_path / "nope")]) == 2
