@@ -101,6 +101,18 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="validate and list the cells without running anything",
     )
+    run.add_argument(
+        "--replace-suite",
+        action="store_true",
+        help="run into a results folder that holds another suite (by name); its suite.json is "
+        "kept in suite-history/ and its runs stay on disk",
+    )
+    run.add_argument(
+        "--rerun-modified",
+        action="store_true",
+        help="rerun finished cells whose files changed since they finished (checksums in "
+        "done.json); their old folders are kept under replaced/",
+    )
     run.set_defaults(handler=_cmd_run)
 
     show = commands.add_parser(
@@ -139,7 +151,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from benchmark.plan import expand
     from benchmark.runner import RunOptions
     from benchmark.spec import SuiteError, load_suite
-    from benchmark.store import write_json
+    from benchmark.store import RunFolder
 
     if args.workers is not None and args.workers < 1:
         print(f"--workers: expected a positive integer, got {args.workers}", file=sys.stderr)
@@ -156,26 +168,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(cell.folder_name)
         print(f"{len(cells)} cells; results would go to {results}")
         return EXIT_OK
-    results.mkdir(parents=True, exist_ok=True)
-    write_json(
-        results / "suite.json",
-        {
-            "suite": suite.model_dump(mode="json"),
-            "source": str(args.suite),
-            "set": args.set_values,
-            "cells": [
-                {
-                    "folder": c.folder_name,
-                    "run_id": c.run_id,
-                    "algorithm": c.algorithm,
-                    "task": c.task,
-                    "seed": c.seed,
-                    "variant": c.variant,
-                }
-                for c in cells
-            ],
-        },
-    )
+    prepared = _prepare_results(results, suite, cells, args)
+    if prepared is not None:
+        return prepared
+    modified_left: list[str] = args.modified_left
     # absolute: pool workers and Ray nodes may not share this process's working directory
     options = RunOptions(suite.checkpoint.keep, args.artifacts.resolve())
     try:
@@ -193,11 +189,22 @@ def _cmd_run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_INTERRUPTED
+    except OSError as error:  # the results folder cannot be written (full disk, permissions)
+        print(
+            f"stopped: cannot write to {results}: {error}. Finished runs are kept (each "
+            "done.json is written last, atomically); fix the cause and run the same command "
+            "again to resume",
+            file=sys.stderr,
+        )
+        return EXIT_FAILED
     done = summary.count("done") + summary.count("skipped")
+    interrupted = [r for _, r in summary.results if r.status == "interrupted"]
+    not_started = sum(1 for r in interrupted if RunFolder(r.folder).status() == "pending")
     print(
         f"{done}/{len(cells)} cells done ({summary.count('skipped')} were done already), "
-        f"{summary.count('failed')} failed, {summary.count('interrupted')} interrupted; "
-        f"results in {results}"
+        f"{summary.count('failed')} failed, {len(interrupted) - not_started} interrupted"
+        + (f", {not_started} not started" if not_started else "")
+        + f"; results in {results}"
     )
     for cell, result in summary.failed:
         print(
@@ -207,7 +214,105 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if summary.interrupted:
         print("interrupted: run the same command again to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
-    return EXIT_FAILED if summary.failed else EXIT_OK
+    if modified_left:
+        print(
+            f"{len(modified_left)} finished cells were modified after they finished (not "
+            "rerun): " + ", ".join(modified_left) + "; --rerun-modified reruns them",
+            file=sys.stderr,
+        )
+    return EXIT_FAILED if summary.failed or modified_left else EXIT_OK
+
+
+SUITE_HISTORY = "suite-history"
+REPLACED = "replaced"
+
+
+def _prepare_results(
+    results: Path, suite: Any, cells: Sequence[Any], args: argparse.Namespace
+) -> int | None:
+    """Create the results folder and write its suite.json (None), or say why not (an exit code).
+
+    A results folder keeps the history of its suites: suite.json is the latest suite run into
+    it; an earlier, different one is moved to suite-history/ first, never lost, and its runs stay
+    on disk (`status` and the report name them). Another suite (by name) is refused without
+    --replace-suite. Finished cells modified since they finished are moved to replaced/ and
+    rerun with --rerun-modified, and reported otherwise (`args.modified_left`)."""
+    import datetime
+
+    from benchmark.artifacts import content_hash
+    from benchmark.store import RunFolder, read_json, write_json
+
+    manifest = {
+        "suite": suite.model_dump(mode="json"),
+        "source": str(args.suite),
+        "set": args.set_values,
+        "cells": [
+            {
+                "folder": c.folder_name,
+                "run_id": c.run_id,
+                "algorithm": c.algorithm,
+                "task": c.task,
+                "seed": c.seed,
+                "variant": c.variant,
+            }
+            for c in cells
+        ],
+    }
+    path = results / "suite.json"
+    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
+    args.modified_left = []
+    try:
+        results.mkdir(parents=True, exist_ok=True)
+        previous: Any = None
+        if path.exists():
+            try:
+                previous = read_json(path)
+            except ValueError:
+                previous = {"unreadable": True}
+        if isinstance(previous, dict):
+            old_name = (previous.get("suite") or {}).get("name")
+            if old_name not in (None, suite.name) and not args.replace_suite:
+                print(
+                    f"{results} holds the results of suite {old_name!r}, not {suite.name!r}: "
+                    "run it into another folder (--results), or pass --replace-suite (the "
+                    f"old suite.json is then kept in {SUITE_HISTORY}/, its runs stay on disk)",
+                    file=sys.stderr,
+                )
+                return EXIT_BAD_INPUT
+            same = {k: previous.get(k) for k in ("suite", "set", "cells")} == {
+                k: manifest[k] for k in ("suite", "set", "cells")
+            }
+            if not same:
+                kept = results / SUITE_HISTORY / f"{stamp}-{content_hash(previous, length=8)}.json"
+                kept.parent.mkdir(exist_ok=True)
+                os.replace(path, kept)
+                print(
+                    f"note: the suite differs from the one last run into {results}; that "
+                    f"suite.json is kept as {kept}, and its runs stay on disk (`status` lists "
+                    "them as not in the suite)",
+                    file=sys.stderr,
+                )
+        write_json(path, manifest)
+        for cell in cells:
+            run = RunFolder(cell.folder(results))
+            changed = run.modified_files()
+            if not changed:
+                continue
+            if args.rerun_modified:
+                aside = results / REPLACED / f"{cell.folder_name}-{stamp}"
+                aside.parent.mkdir(exist_ok=True)
+                os.replace(run.path, aside)
+                print(
+                    f"rerunning {cell.folder_name} (modified: {', '.join(changed)}; the old "
+                    f"folder is kept as {aside})",
+                    file=sys.stderr,
+                )
+            else:
+                args.modified_left.append(cell.folder_name)
+    except OSError as error:
+        print(f"cannot write the results folder {results}: {error}", file=sys.stderr)
+        return EXIT_FAILED
+    return None
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
