@@ -104,3 +104,28 @@ def test_changed_suite_keeps_history_and_modified_runs_rerun_on_request(
 def test_status_and_verify_of_a_non_results_folder(tmp_path, capsys, command):
     assert main([*command, str(tmp_path)]) == 2
     assert "no suite.json" in capsys.readouterr().err
+
+
+def test_report_records_its_results_folder_and_never_overwrites_another(
+    write_suite, tmp_path, capsys, monkeypatch
+):
+    import shutil
+
+    monkeypatch.chdir(tmp_path)
+    path = write_suite(small_suite())
+    first = tmp_path / "a"
+    assert _run(path, first) == 0
+    assert _run(path, first, "--set", "seeds=[1]") == 0  # the seed-0 run is now not in the suite
+    shutil.copytree(first, tmp_path / "elsewhere" / "a")
+    shutil.copytree(first, tmp_path / "b")
+    fast = ["--reps", "20", "--profile-reps", "20"]
+    assert main(["report", str(first), *fast]) == 0
+    out = capsys.readouterr().out
+    assert "not scored: 1 run folders on disk" in out
+    source = json.loads((tmp_path / "reports" / "a" / "source.json").read_text())
+    assert source["results"] == str(first.resolve()) and len(source["runs_not_in_suite"]) == 1
+    assert main(["report", "b", *fast]) == 0  # the same suite, another folder: its own report
+    assert (tmp_path / "reports" / "b" / "index.html").exists()
+    assert main(["report", str(tmp_path / "elsewhere" / "a"), *fast]) == 2
+    assert "holds the report of another results folder" in capsys.readouterr().err
+    assert main(["report", str(first), *fast]) == 0  # its own report is rebuilt in place

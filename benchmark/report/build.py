@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib.metadata
 import itertools
+import json
 import math
 import time
 from collections import Counter
@@ -27,6 +28,7 @@ from benchmark.report.load import (
     BASE_VARIANT,
     CellRecord,
     Results,
+    ResultsError,
     TaskInfo,
     TaskLookup,
     load_results,
@@ -1168,11 +1170,33 @@ def reference_total_steps(ref: Reference) -> int | None:
 def generate_report(
     results_dir: Path | str, out: Path | str | None = None, options: ReportOptions | None = None
 ) -> ReportOutput:
-    """Write the report of a results folder (default out: reports/<suite name>/)."""
+    """Write the report of a results folder (default out: reports/<results folder's name>/, which
+    is reports/<suite name>/ for the default results/<suite name>). The report records the folder
+    it was built from in source.json, with the run folders on disk that suite.json does not list
+    (earlier versions of the suite: not scored); a default out that holds the report of another
+    results folder is refused (ResultsError: pass `out`)."""
     start = time.perf_counter()
     options = options or ReportOptions()
     results = load_results(results_dir, options.lookup)
-    out_dir = Path(out) if out is not None else Path("reports") / results.name
+    source = Path(results_dir).resolve()
+    out_dir = Path(out) if out is not None else Path("reports") / source.name
+    recorded = out_dir / "source.json"
+    if out is None and recorded.is_file():
+        try:
+            earlier = json.loads(recorded.read_text()).get("results")
+        except (OSError, ValueError, AttributeError):
+            earlier = None
+        if earlier not in (None, str(source)):
+            raise ResultsError(
+                f"{out_dir} holds the report of another results folder ({earlier}); "
+                "choose a folder for this one with --out"
+            )
+    listed = {Path(c.folder).name for c in results.cells}
+    unlisted = sorted(
+        p.name
+        for p in source.iterdir()
+        if p.is_dir() and p.name not in listed and (p / "config.yaml").is_file()
+    )
     (out_dir / "figures").mkdir(parents=True, exist_ok=True)
     (out_dir / "tables").mkdir(parents=True, exist_ok=True)
     report = _Report(results, options, out_dir)
@@ -1184,6 +1208,14 @@ def generate_report(
     atomic_write_text(markdown, render_markdown(title, report.blocks))
     index = out_dir / "index.html"
     atomic_write_text(index, render_html(title, report.blocks, out_dir))
+    atomic_write_text(
+        recorded,
+        json.dumps(
+            {"results": str(source), "suite": results.name, "runs_not_in_suite": unlisted},
+            indent=2,
+        )
+        + "\n",
+    )
     return ReportOutput(
         out=out_dir,
         index=index,

@@ -28,7 +28,11 @@ def add_report_command(subparsers: Any) -> argparse.ArgumentParser:
         "results", type=Path, help="results folder holding suite.json, e.g. results/smoke"
     )
     report.add_argument(
-        "--out", type=Path, default=None, help="report folder (default: reports/<suite name>)"
+        "--out",
+        type=Path,
+        default=None,
+        help="report folder (default: reports/<results folder name>; refused if it holds the "
+        "report of another results folder)",
     )
     report.add_argument(
         "--last-k",
@@ -82,4 +86,12 @@ def run_report_command(args: argparse.Namespace) -> int:
         f"  {output.index}\n  {output.markdown}\n  {output.out / 'figures'}/ "
         f"({len(output.figures)} figures)\n  {output.out / 'tables'}/ ({len(output.tables)} tables)"
     )
+    import json
+
+    unlisted = json.loads((output.out / "source.json").read_text()).get("runs_not_in_suite", [])
+    if unlisted:
+        print(
+            f"  not scored: {len(unlisted)} run folders on disk that suite.json does not list "
+            "(earlier versions of the suite, see suite-history/): " + ", ".join(unlisted)
+        )
     return EXIT_OK
