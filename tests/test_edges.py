@@ -240,3 +240,35 @@ def test_version_license_and_typing_markers(capsys):
     for package in ("benchmark", "algorithms"):
         assert (REPO / package / "py.typed").exists()
         assert "py.typed" in package_data[package]
+
+
+# -- interrupts and pipes -------------------------------------------------------------------------
+
+
+def test_second_ctrl_c_exits_130_with_the_resume_hint(write_suite, tmp_path, capsys, monkeypatch):
+    from benchmark.launchers import local
+
+    def killed(*args, **kwargs):
+        raise KeyboardInterrupt  # what the launchers raise on a second Ctrl-C
+
+    monkeypatch.setattr(local, "launch", killed)
+    path = write_suite(small_suite())
+    assert main(["run", str(path), "--results", str(tmp_path / "results")]) == 130
+    err = capsys.readouterr().err
+    assert "run the same command again to resume" in err and "Traceback" not in err
+
+
+def test_list_into_a_closed_pipe_exits_quietly(tmp_path):
+    process = subprocess.Popen(
+        [sys.executable, "-m", "benchmark", "list", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+    )
+    assert process.stdout is not None and process.stderr is not None
+    process.stdout.read(10)  # `| head -c 10`
+    process.stdout.close()
+    err = process.stderr.read().decode()
+    assert process.wait(timeout=120) == 141, err
+    assert "Traceback" not in err and "BrokenPipeError" not in err
