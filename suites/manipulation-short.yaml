@@ -10,6 +10,8 @@
 #
 # Deviation from the presets (cost): SPiRL's skill model trains 200 epochs of one pass each
 # (`epoch_cycles: 1`) instead of SPiRL's 10 passes per epoch (~5.5 h per model on 2 cores here).
+# `validation_segments: 2000` only picks which held-out segments a skill build scores each epoch
+# (the training is the same); it matches the models the learning checks built.
 # ESTIMATE: see `python -m benchmark run suites/manipulation-short.yaml --dry-run --workers 2`.
 name: manipulation-short
 description: DSR, ReSkill, SPiRL, the DSR ablations and SAC on the ReSkill tasks, 3 seeds x 300k env steps.
@@ -19,12 +21,13 @@ tasks:
   - reskill/pyramid_stack
   - reskill/complex_hook
 algorithms:
-  dsr: {}
-  reskill: {}
+  dsr: &reskill_skills
+    skills: {preset: reskill, overrides: {validation_segments: 2000}}
+  reskill: *reskill_skills
   spirl:
-    skills: {preset: spirl, overrides: {epoch_cycles: 1}}
-  direct_refinement: {}
-  no_refinement: {}
+    skills: {preset: spirl, overrides: {epoch_cycles: 1, validation_segments: 2000}}
+  direct_refinement: *reskill_skills
+  no_refinement: *reskill_skills
   sac: {}
 seeds: 3
 budget: 300000
