@@ -99,7 +99,16 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--dry-run",
         action="store_true",
-        help="validate and list the cells without running anything",
+        help="validate, list the cells and estimate the cost without running anything: per "
+        "algorithm the cells, env steps and CPU time, the artifacts to build (with their "
+        "time) or reuse, the cells already done and the wall time for --workers. Rates come "
+        "from finished runs of this machine, or from short probes (cached in --artifacts); "
+        "nothing is written to the results folder",
+    )
+    run.add_argument(
+        "--no-probe",
+        action="store_true",
+        help="with --dry-run: run no probes; estimate from cached probes and finished runs only",
     )
     run.add_argument(
         "--replace-suite",
@@ -164,10 +173,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     cells = expand(suite)
     results = args.results or Path("results") / suite.name
     if args.dry_run:
-        for cell in cells:
-            print(cell.folder_name)
-        print(f"{len(cells)} cells; results would go to {results}")
-        return EXIT_OK
+        return _dry_run(cells, results, args)
     prepared = _prepare_results(results, suite, cells, args)
     if prepared is not None:
         return prepared
@@ -313,6 +319,34 @@ def _prepare_results(
         print(f"cannot write the results folder {results}: {error}", file=sys.stderr)
         return EXIT_FAILED
     return None
+
+
+def _dry_run(cells: Sequence[Any], results: Path, args: argparse.Namespace) -> int:
+    """List the cells with their estimates and print the suite's cost (writes no results)."""
+    from benchmark.artifacts import ArtifactStore
+    from benchmark.cost import describe, estimate_suite, format_duration
+    from benchmark.launchers.local import default_workers
+
+    def report(line: str) -> None:
+        print(f"cost: {line}", file=sys.stderr, flush=True)
+
+    estimate = estimate_suite(
+        cells,
+        results,
+        ArtifactStore(args.artifacts),
+        args.workers or default_workers(),
+        probe=not args.no_probe,
+        report=report,
+    )
+    for cell in estimate.cells:
+        shown = "done" if cell.done else f"~{format_duration(cell.seconds)}"
+        if cell.resume_step:
+            shown += f" (resumes at step {cell.resume_step:,})"
+        print(f"{cell.cell.folder_name}  {shown}")
+    print(f"{len(cells)} cells; results would go to {results}")
+    print()
+    print(describe(estimate, results))
+    return EXIT_OK
 
 
 def _cmd_list(args: argparse.Namespace) -> int:

@@ -1,16 +1,26 @@
-"""The live progress display of a launch: cells done / running / failed, and per running run its
-env steps and steps per second. A live table on a terminal; plain lines in logs (CI, pipes)."""
+"""The live progress display of a launch: cells done / running / failed, env steps done of the
+launch's total, the steps per second of all running runs, the time left, and per running run its
+env steps and steps per second. A live table on a terminal; plain lines in logs (CI, pipes): each
+start and end of a run, and the progress line every `PLAIN_SUMMARY_PERIOD_S` seconds.
+
+The time left comes from the suite's cost model (`benchmark.cost`): the launcher hands the display
+the cells it will run with their predicted seconds (`expect`); running cells count at their
+measured rates, queued ones at their predictions corrected by how fast the measured ones go (or,
+without predictions, at the running cells' mean rate), scheduled over the workers.
+"""
 
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from rich.console import Console, Group
 from rich.live import Live
 from rich.table import Table
 from rich.text import Text
+
+from benchmark.cost import PlannedCell, RunningCell, format_duration, remaining_seconds
 
 PLAIN_SUMMARY_PERIOD_S = 30.0
 
@@ -24,6 +34,16 @@ class Display:
         self.stop_requested = False
         self._live: Live | None = None
         self._last_plain = time.monotonic()
+        self.work: dict[str, PlannedCell] = {}
+        """The cells this launch runs, in launch order, with their predictions (`expect`)."""
+        self.workers = 1
+        self._started_at: dict[str, float] = {}
+        self._finished: dict[str, tuple[float, float | None]] = {}
+        """Per cell finished in this launch: (measured seconds, predicted seconds)."""
+        self._steps_done = 0
+        """Env steps of the cells finished in this launch."""
+        self._steps_dropped = 0
+        """Env steps that failed or interrupted cells will not take in this launch."""
 
     # -- context: start and stop the live view ----------------------------------------------
 
@@ -43,22 +63,49 @@ class Display:
 
     # -- events -----------------------------------------------------------------------------
 
+    def expect(self, work: Sequence[PlannedCell], workers: int) -> None:
+        """Announce the cells this launch will run (in the order they start), with their
+        predicted seconds where known, and how many run at once.
+
+        Args:
+            work: the cells to run.
+            workers: parallel runs.
+        """
+        self.work = {cell.name: cell for cell in work}
+        self.workers = max(1, workers)
+        self._refresh()
+
     def started(self, name: str) -> None:
-        self.running[name] = {"steps": 0, "budget": None, "steps_per_s": 0.0}
+        budget = self.work[name].steps if name in self.work else None
+        self.running[name] = {"steps": 0, "budget": budget, "steps_per_s": 0.0}
+        self._started_at[name] = time.monotonic()
         self._plain(f"started  {name}")
         self._refresh()
 
     def update(self, name: str, message: Mapping[str, Any]) -> None:
         self.running.setdefault(name, {}).update(message)
+        self._started_at.setdefault(name, time.monotonic())
         self._refresh()
         if self._live is None and time.monotonic() - self._last_plain > PLAIN_SUMMARY_PERIOD_S:
             self._last_plain = time.monotonic()
             self.console.print(self._header())
 
     def finished(self, name: str, status: str, reason: str = "") -> None:
-        self.running.pop(name, None)
+        state = self.running.pop(name, None) or {}
         self.counts[status] = self.counts.get(status, 0) + 1
         if status != "skipped":
+            planned = self.work.get(name)
+            budget = planned.steps if planned else int(state.get("budget") or 0)
+            if status == "done":
+                self._steps_done += budget
+                started = self._started_at.get(name)
+                if started is not None:
+                    predicted = planned.seconds if planned else None
+                    self._finished[name] = (time.monotonic() - started, predicted)
+            else:
+                reached = int(state.get("steps", 0))
+                self._steps_done += reached
+                self._steps_dropped += max(budget - reached, 0)
             self._plain(f"{status:<8} {name}" + (f": {reason}" if reason else ""))
         self._refresh()
 
@@ -69,6 +116,53 @@ class Display:
             "(Ctrl-C again to kill at once)[/yellow]"
         )
         self._refresh()
+
+    # -- the estimate -------------------------------------------------------------------------
+
+    def steps_done(self) -> tuple[int, int]:
+        """(env steps done, env steps in all) of this launch's cells."""
+        running = sum(int(state.get("steps", 0)) for state in self.running.values())
+        total = sum(cell.steps for cell in self.work.values()) - self._steps_dropped
+        if not self.work:  # no plan: what the running runs report
+            total = self._steps_done + sum(
+                int(state.get("budget") or 0) for state in self.running.values()
+            )
+        return self._steps_done + running, total
+
+    def steps_per_s(self) -> float:
+        """Env steps per second of all running runs together (each measured since its start)."""
+        return sum(float(state.get("steps_per_s", 0.0)) for state in self.running.values())
+
+    def seconds_left(self) -> float | None:
+        """Wall seconds until this launch is done (None: not known yet); see the module doc."""
+        now = time.monotonic()
+        running = []
+        for name, state in self.running.items():
+            planned = self.work.get(name)
+            budget = int(state.get("budget") or (planned.steps if planned else 0))
+            running.append(
+                RunningCell(
+                    int(state.get("steps", 0)),
+                    budget,
+                    float(state.get("steps_per_s", 0.0)),
+                    now - self._started_at.get(name, now),
+                    planned.seconds if planned else None,
+                )
+            )
+        queued = self._queued()
+        if not running and not queued:
+            return 0.0
+        return remaining_seconds(running, queued, list(self._finished.values()), self.workers)
+
+    def _queued(self) -> list[PlannedCell]:
+        return [cell for name, cell in self.work.items() if name not in self._started_at]
+
+    def progress_text(self) -> str:
+        """'env steps 1,200/4,000, 350 steps/s, ~8 s left'."""
+        done, total = self.steps_done()
+        left = self.seconds_left()
+        when = f"~{format_duration(left)} left" if left is not None else "time left unknown"
+        return f"env steps {done:,}/{total:,}, {self.steps_per_s():,.0f} steps/s, {when}"
 
     # -- rendering --------------------------------------------------------------------------
 
@@ -90,6 +184,8 @@ class Display:
         )
         if self.counts["interrupted"]:
             text += f", {self.counts['interrupted']} interrupted"
+        if self.running or self._queued():
+            text += f"; {self.progress_text()}"
         if self.stop_requested:
             text += "  [stopping]"
         return Text(text, style="bold")

@@ -25,6 +25,8 @@ from typing import Any
 
 import torch
 
+from benchmark.artifacts import ArtifactStore
+from benchmark.cost import planned_work
 from benchmark.launchers.display import Display
 from benchmark.plan import Cell
 from benchmark.runner import RunOptions, RunResult, run_cell
@@ -137,6 +139,7 @@ def launch(
     options = options or RunOptions()
     summary = Summary()
     todo = skip_finished(cells, results, summary, display)
+    display.expect(planned_work(todo, results, ArtifactStore(options.artifacts), workers), workers)
     with display:
         if workers == 1:
             _launch_here(todo, results, options, display, summary)

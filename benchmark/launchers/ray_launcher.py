@@ -14,6 +14,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from benchmark.artifacts import ArtifactStore
+from benchmark.cost import planned_work
 from benchmark.launchers.display import Display
 from benchmark.launchers.local import (
     TORCH_THREADS,
@@ -93,6 +95,8 @@ def launch_ray(
             # workers import this project from the same checkout (a shared filesystem on clusters)
             runtime_env={"env_vars": {"PYTHONPATH": str(Path(__file__).resolve().parents[2])}},
         )
+    cpus = int(ray.cluster_resources().get("CPU", default_workers()))
+    display.expect(planned_work(todo, results, ArtifactStore(options.artifacts), cpus), cpus)
     progress = Queue()
     stop: Any = ray.remote(num_cpus=0)(_StopFlag).remote()
 

@@ -1,0 +1,223 @@
+"""The suite cost model: the dry-run's estimate (builds, cells, wall time) and the live ETA."""
+
+from __future__ import annotations
+
+import io
+import re
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+from rich.console import Console
+
+from benchmark.__main__ import main
+from benchmark.artifacts import ArtifactStore
+from benchmark.cost import (
+    PlannedCell,
+    TrainingRates,
+    cell_seconds,
+    estimate_suite,
+    required_builds,
+    schedule_makespan,
+)
+from benchmark.launchers import display as display_module
+from benchmark.launchers.display import Display
+from benchmark.launchers.local import launch
+from benchmark.plan import expand
+from benchmark.spec import load_suite
+from tests.conftest import small_suite
+
+TINY_SKILL_SUITE: dict[str, Any] = {
+    "name": "skills",
+    "tasks": ["reskill/table_cleanup"],
+    "algorithms": {
+        "dsr": {
+            "skills": {
+                "preset": "reskill",
+                "overrides": {
+                    "dataset_episodes": 30,
+                    "epochs": 2,
+                    "batch_size": 16,
+                    "validation_segments": 50,
+                    "encoder_hidden": 32,
+                    "decoder_hidden": [32, 32],
+                    "flow_hidden": 32,
+                },
+            },
+            "hidden_sizes": [16, 16],
+            "train_pi_iters": 5,
+            "train_v_iters": 5,
+        }
+    },
+    "seeds": [0, 1],
+    "budget": 3000,
+    "eval": {"interval": 1000, "episodes": 1},
+}
+
+
+def test_dry_run_on_a_suite_with_missing_artifacts_names_each_build_with_its_estimate(
+    write_suite, tmp_path, capsys
+):
+    suite_file = write_suite(TINY_SKILL_SUITE)
+    results, artifacts = tmp_path / "results", tmp_path / "artifacts"
+    args = ["run", str(suite_file), "--results", str(results), "--artifacts", str(artifacts)]
+    assert main([*args, "--dry-run", "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    builds = required_builds(expand(load_suite(suite_file)), ArtifactStore(artifacts))
+    assert [b.kind for b in builds] == ["datasets", "skills"]
+    for build in builds:
+        [line] = [line for line in out.splitlines() if build.hash in line]
+        assert line.strip().startswith(f"build {build.kind}/{build.hash}"), line
+        assert re.search(r"~\d+ (s|min|h|days)$", line), line
+    assert "2 to build, 0 to reuse" in out
+    assert re.search(r"estimated wall time with --workers 1: ~\d+ (s|min)", out), out
+    assert not results.exists(), "a dry-run writes nothing to the results folder"
+    # the probes went into the artifact store's cache only; a second estimate runs none
+    assert (artifacts / "cost").is_dir() and not (artifacts / "datasets").exists()
+    assert main([*args, "--dry-run", "--workers", "1"]) == 0
+    assert "probes: none needed" in capsys.readouterr().out
+
+
+def test_dry_run_of_a_bad_suite_exits_2_and_writes_nothing(write_suite, tmp_path, capsys):
+    suite_file = write_suite(small_suite(budget="many"))
+    results, artifacts = tmp_path / "results", tmp_path / "artifacts"
+    code = main(
+        ["run", str(suite_file), "--dry-run", "--results", str(results), "--artifacts",
+         str(artifacts)]
+    )  # fmt: skip
+    assert code == 2
+    assert "budget" in capsys.readouterr().err
+    assert not results.exists() and not artifacts.exists()
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """A tiny suite (SAC on Pendulum, 2 seeds of 600 steps): its estimate, then its measured
+    launch, on one worker."""
+    root = tmp_path_factory.mktemp("tiny")
+    suite_file = root / "suite.yaml"
+    import yaml
+
+    suite_file.write_text(yaml.safe_dump(small_suite(seeds=[0, 1])))
+    cells = expand(load_suite(suite_file))
+    results, store = root / "results", ArtifactStore(root / "artifacts")
+    estimate = estimate_suite(cells, results, store, workers=1)
+    start = time.perf_counter()
+    summary = launch(cells, results, workers=1)
+    measured = time.perf_counter() - start
+    assert summary.count("done") == 2
+    return {
+        "suite": suite_file,
+        "results": results,
+        "artifacts": store.root,
+        "estimate": estimate,
+        "measured": measured,
+    }
+
+
+def test_estimate_of_a_tiny_run_is_within_a_generous_bound_of_its_wall_time(tiny_run):
+    predicted = tiny_run["estimate"].wall_seconds()
+    measured = tiny_run["measured"]
+    assert all(c.source == "probe" for c in tiny_run["estimate"].cells)
+    print(f"tiny run: predicted {predicted:.1f} s, measured {measured:.1f} s")
+    assert predicted / 3 <= measured <= predicted * 3, (predicted, measured)
+
+
+def test_dry_run_on_a_finished_suite_says_nothing_is_left_to_do(tiny_run, capsys):
+    code = main(
+        ["run", str(tiny_run["suite"]), "--dry-run", "--results", str(tiny_run["results"]),
+         "--artifacts", str(tiny_run["artifacts"])]
+    )  # fmt: skip
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "nothing is left to do: all 2 cells are done" in out
+
+
+def test_finished_runs_of_this_machine_give_the_estimate_of_their_sibling_seeds(tiny_run):
+    """A third seed of the finished suite is estimated from the two finished runs."""
+    suite = load_suite(tiny_run["suite"], ["seeds=[0, 1, 2]"])
+    estimate = estimate_suite(
+        expand(suite), tiny_run["results"], ArtifactStore(tiny_run["artifacts"]), workers=1
+    )
+    [todo] = estimate.todo
+    assert todo.cell.seed == 2 and todo.source == "2 finished runs"
+    assert todo.seconds is not None and todo.seconds > 0
+
+
+def test_eta_line_shows_env_steps_done_of_total_a_rate_and_the_time_left(monkeypatch):
+    monkeypatch.setattr(display_module, "PLAIN_SUMMARY_PERIOD_S", -1.0)
+    out = io.StringIO()
+    display = Display(2, Console(file=out, force_terminal=False, width=200))
+    display.expect([PlannedCell("a", 1000, 20.0), PlannedCell("b", 1000, 20.0)], workers=1)
+    with display:
+        display.started("a")
+        display.update("a", {"event": "progress", "steps": 500, "budget": 1000,
+                             "steps_per_s": 100.0})  # fmt: skip
+    line = [line for line in out.getvalue().splitlines() if line.startswith("cells")][-1]
+    # a: 500 steps left at 100/s; b: its 20 s predicted, corrected by a's measured speed
+    match = re.search(r"env steps 500/2,000, 100 steps/s, ~(\d+) s left", line)
+    assert match, line
+    assert 5 <= int(match.group(1)) <= 30, line
+
+
+def test_eta_without_predictions_counts_queued_cells_at_the_running_rate():
+    display = Display(2, Console(file=io.StringIO(), force_terminal=False))
+    display.expect([PlannedCell("a", 1000), PlannedCell("b", 1000)], workers=1)
+    display.started("a")
+    assert display.seconds_left() is None  # nothing measured yet
+    display.update("a", {"steps": 500, "budget": 1000, "steps_per_s": 100.0})
+    assert display.seconds_left() == pytest.approx(5.0 + 10.0)
+
+
+def test_wall_time_schedules_jobs_greedily_over_the_workers():
+    assert schedule_makespan([4.0, 1.0, 1.0, 1.0], workers=2) == 4.0
+    assert schedule_makespan([1.0, 1.0, 1.0, 1.0], workers=2) == 2.0
+    assert schedule_makespan([2.0], workers=2, busy_until=[3.0]) == 3.0
+    assert schedule_makespan([], workers=3) == 0.0
+
+
+def test_cell_time_counts_warm_up_steady_steps_evaluations_and_setup():
+    rates = TrainingRates(1000.0, 100.0, 500.0, 2000.0, 2.0)
+    resolved = {"budget": 3000, "eval": {"interval": 1000, "episodes": 2}}
+    # 1000 warm-up steps at 1000/s, 2000 at 100/s, 4 evaluations of 2 x 50 steps at 500/s
+    assert cell_seconds(resolved, rates, 1000, horizon=50) == pytest.approx(
+        2.0 + 1.0 + 20.0 + 4 * 100 / 500
+    )
+    # resumed at step 2000: 1000 steady steps, the evaluations at 3000 only
+    assert cell_seconds(resolved, rates, 1000, 50, from_step=2000) == pytest.approx(
+        2.0 + 10.0 + 100 / 500
+    )
+
+
+def test_probe_cache_is_keyed_by_host(monkeypatch, tmp_path):
+    from benchmark import cost
+
+    cells = expand(load_suite_dict(small_suite(), tmp_path))
+    shape = cost.env_shape(cells[0].task)
+    key = cost.algorithm_key(cells[0].resolved, shape)
+    monkeypatch.setattr(cost, "host_name", lambda: "elsewhere")
+    assert cost.algorithm_key(cells[0].resolved, shape) != key
+
+
+def load_suite_dict(content: dict[str, Any], folder: Path) -> Any:
+    import yaml
+
+    path = folder / "suite.yaml"
+    path.write_text(yaml.safe_dump(content))
+    return load_suite(path)
+
+
+def test_variants_past_the_probe_budget_borrow_their_first_configs_rates(tmp_path):
+    content = small_suite(
+        variants=[{"name": "small_batch", "algorithms": ["sac"], "overrides": {"batch_size": 16}}]
+    )
+    cells = expand(load_suite_dict(content, tmp_path))
+    store = ArtifactStore(tmp_path / "artifacts")
+    estimate = estimate_suite(cells, tmp_path / "results", store, workers=1, probe_budget_s=0.0)
+    sources = {c.cell.variant: c.source for c in estimate.cells}
+    assert sources == {
+        "base": "probe",
+        "small_batch": "rates of the first config (probe budget spent)",
+    }
+    assert all(c.seconds for c in estimate.cells)
