@@ -6,9 +6,10 @@ Run with `pytest benchmarks/bench_sac_throughput.py --benchmark-only -q` (about 
 Update vs matmul floor (the target): one `SACCore.update` on Pendulum-v1's spaces (batch 256,
 256-256 networks) against the time of its own 16 matmuls of 256×256×256 (see
 `algorithms/common/sac_core.py`), and against SB3's `train(gradient_steps=1)` with the same
-settings, all in this process on one torch thread. The rounds interleave floor, ours and SB3, so
-that a change of machine load affects all three alike; the ratios are of the medians over rounds.
-Target: update time / floor ≤ `FLOOR_TARGET`. The SB3 ratio is reported beside it.
+settings, all in this process on one torch thread. The rounds interleave floor and ours, then SB3
+and ours, so that a change of machine load affects both sides alike; the ratios are of medians.
+Target: update time / floor ≤ `FLOOR_TARGET`. The SB3 ratio (SB3's time / ours, from rounds of
+SB3 interleaved with rounds of ours, after those of the floor) is reported beside it.
 
 Throughput: env steps per second of training on Pendulum-v1 with one gradient step per env step,
 256-256 networks, batch 256, a 1e6 replay buffer, after a warm-up of `WARMUP` uniform random steps
@@ -51,7 +52,7 @@ ROUNDS = 3
 FLOOR_TARGET = 2.0
 """The issue's target: one update at most twice the time of its own 16 matmuls."""
 FLOOR_ROUNDS = 7
-"""Interleaved rounds of floor, ours and SB3 (the ratios are of the medians)."""
+"""Interleaved rounds of floor and ours, then of SB3 and ours (the ratios are of the medians)."""
 FLOOR_CALLS = 60
 """Calls of each per round (an update is ~5-10 ms on one busy core)."""
 BATCH, WIDTH = 256, 256
@@ -210,22 +211,27 @@ def test_sac_update_vs_matmul_floor(benchmark: Any) -> None:
     for fn in (floor, ours, theirs):  # warm-up: optimiser state, buffers, caches
         for _ in range(20):
             fn()
-    times: dict[str, list[float]] = {"floor": [], "ours": [], "sb3": []}
+    times: dict[str, list[float]] = {"floor": [], "ours": [], "ours_vs_sb3": [], "sb3": []}
 
-    def side_rounds() -> None:
-        # pytest-benchmark times our updates; the floor and SB3 run, untimed by it, just before
-        # each round of ours (interleaved, so that all three see the same machine load).
+    def floor_round() -> None:
+        # pytest-benchmark times our updates; the floor runs, untimed by it, just before each
+        # round of ours (interleaved, so that both see the same machine load).
         times["floor"].append(_ms_per_call(floor, FLOOR_CALLS))
-        times["sb3"].append(_ms_per_call(theirs, FLOOR_CALLS))
 
     def ours_round() -> None:
         times["ours"].append(_ms_per_call(ours, FLOOR_CALLS))
 
-    benchmark.pedantic(ours_round, setup=side_rounds, rounds=FLOOR_ROUNDS, iterations=1)
+    benchmark.pedantic(ours_round, setup=floor_round, rounds=FLOOR_ROUNDS, iterations=1)
+    # SB3 in rounds of its own, interleaved with ours: run between the floor rounds, SB3's
+    # training makes our next update round slower (by ~5-10% of the floor on a busy machine,
+    # not page faults: none in ours either way), which is no part of the update's own cost.
+    for _ in range(FLOOR_ROUNDS):
+        times["sb3"].append(_ms_per_call(theirs, FLOOR_CALLS))
+        times["ours_vs_sb3"].append(_ms_per_call(ours, FLOOR_CALLS))
 
     median = {key: statistics.median(values) for key, values in times.items()}
     floor_ratio = median["ours"] / median["floor"]
-    sb3_ratio = median["sb3"] / median["ours"]
+    sb3_ratio = median["sb3"] / median["ours_vs_sb3"]
     benchmark.extra_info.update(
         env_spaces="Pendulum-v1",
         torch_threads=1,
@@ -244,7 +250,7 @@ def test_sac_update_vs_matmul_floor(benchmark: Any) -> None:
         f"\nSAC update, Pendulum-v1 spaces, batch {BATCH}, 1 torch thread: "
         f"{median['ours']:.2f} ms, {MATMULS_PER_UPDATE} matmuls {median['floor']:.2f} ms: "
         f"update / floor {floor_ratio:.2f} (target <= {FLOOR_TARGET}); "
-        f"SB3 train(1) {median['sb3']:.2f} ms, SB3 / ours {sb3_ratio:.2f}; rounds (ms) {times}"
+        f"SB3 train(1) {median['sb3']:.2f} ms, SB3 / ours {sb3_ratio:.2f}"
     )
     assert floor_ratio <= FLOOR_TARGET, (
         f"update / matmul floor = {floor_ratio:.2f} > {FLOOR_TARGET} "

@@ -17,24 +17,31 @@ The algorithm subclasses or wraps it: a different policy regulariser (e.g. SPiRL
 prior in place of the entropy) overrides `compute_target` and `actor_loss`.
 
 Speed on CPU (one update is 16 matmuls of 256×256×256; the target is at most 2× their time,
-`benchmarks/bench_sac_throughput.py`):
+measured in one process by `benchmarks/bench_sac_throughput.py`):
 - the critics (a `QEnsemble`, both members in one batched matmul per layer) run through
-  `_EnsembleKernels`: their forward and backward written out with the same ops autograd runs
-  (`baddbmm`, the activation in place, `bmm` with a transposed operand per gradient, results
-  bit for bit the same), into buffers kept from one update to the next. The time this saves is
-  mostly not autograd but allocation: each fresh `[2, 256, 256]` tensor (activations, gradients,
-  the bias broadcast of `baddbmm`) came from memory the allocator had returned to the system, so
-  the op writing it first paid ~130 page faults (~170 per update, ~1.5 ms of an 11 ms update on
-  a busy machine); with the buffers an update takes none. Where a critic is not a plain
-  `QEnsemble` with ReLU/LeakyReLU (or its weight gradients are wanted), it runs through autograd;
+  `_EnsembleKernels` and the actor's trunk and head through `_ActorKernels`: their forward and
+  backward written out with the same ops that autograd runs (`baddbmm`/`addmm`, the activation
+  in place, `bmm`/`mm` with a transposed operand per gradient; the update's results are bit for
+  bit those of the autograd version), into buffers kept from one update to the next; only the
+  small `[B, A]` squash and log-density stay in autograd. The gain is mostly not autograd's but
+  the allocator's: each fresh `[2, 256, 256]` tensor came from memory returned to the system, so
+  the op that first wrote it paid its page faults (~170 per update before, none now); measured
+  side by side on a busy machine, update / floor went from ~2.3 to ~1.95-2.05 (the actor
+  kernels ~0.05 of it). Where a network is not one these cover (SPiRL's actor, a custom critic),
+  or the critics' weight gradients are wanted, it runs through its module and autograd;
 - the actor loss backpropagates through the critics without their weight gradients;
 - the actor and α losses share one `backward` (their graphs are disjoint, so the gradients are
   the same as with two calls);
 - Adam is the fused kernel (one pass per tensor), called directly (`_AdamStep`: torch.optim's
-  per-step bookkeeping cost as much as the kernel), Polyak averaging is one `torch._foreach_lerp_`;
+  per-step bookkeeping cost about as much as the kernel), Polyak averaging is one
+  `torch._foreach_lerp_`;
 - nothing calls `.item()` or otherwise syncs: diagnostics are returned as tensors, and only when
   asked for (the caller logs every N updates), and the critics' loss is computed only then;
   acting draws the action without its log-density.
+What is left beyond the matmuls (torch profiler, `scripts/sac_update_floor.py --profile`): the
+bias broadcasts of `baddbmm`/`addmm` and the in-place activations and their backward over the
+`[2, 256, 256]` activations (~10% of the floor), the three fused Adam steps and the Polyak average
+(~5%), and ~150 small ops of a few µs each (the squash, the losses, α, Adam's step counters).
 """
 
 from __future__ import annotations
@@ -47,7 +54,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from algorithms.common.networks import EnsembleLinear, QEnsemble, SquashedGaussianActor
+from algorithms.common.networks import (
+    EnsembleLinear,
+    QEnsemble,
+    SquashedGaussianActor,
+    squash_gaussian,
+)
 from algorithms.common.replay import Batch
 
 
@@ -146,6 +158,30 @@ class _AdamStep:
         )
 
 
+def _activation_slope(module: torch.nn.Module) -> float | None:
+    """0 for ReLU, the slope for LeakyReLU(slope >= 0), else None."""
+    if type(module) is torch.nn.ReLU:
+        return 0.0
+    if type(module) is torch.nn.LeakyReLU and module.negative_slope >= 0:
+        return float(module.negative_slope)
+    return None
+
+
+def _activate(h: torch.Tensor, slope: float) -> None:
+    if slope == 0.0:
+        torch.relu_(h)
+    else:
+        torch.nn.functional.leaky_relu_(h, slope)
+
+
+def _activation_backward(grad: torch.Tensor, result: torch.Tensor, slope: float) -> None:
+    """grad ← grad · activation'(pre-activation), from the activation's output (in place)."""
+    if slope == 0.0:
+        torch.ops.aten.threshold_backward.grad_input(grad, result, 0.0, grad_input=grad)
+    else:
+        torch.ops.aten.leaky_relu_backward.grad_input(grad, result, slope, True, grad_input=grad)
+
+
 def _ensemble_slope(critic: torch.nn.Module) -> float | None:
     """The negative slope of the critic's activation (0 for ReLU) where `_EnsembleKernels` covers
     the critic (a plain `QEnsemble` of `EnsembleLinear` layers with ReLU or LeakyReLU(slope >= 0)),
@@ -154,12 +190,7 @@ def _ensemble_slope(critic: torch.nn.Module) -> float | None:
         return None
     if not all(type(layer) is EnsembleLinear for layer in critic.layers):
         return None
-    activation = critic.activation
-    if type(activation) is torch.nn.ReLU:
-        return 0.0
-    if type(activation) is torch.nn.LeakyReLU and activation.negative_slope >= 0:
-        return float(activation.negative_slope)
-    return None
+    return _activation_slope(critic.activation)
 
 
 class _EnsembleKernels:
@@ -189,21 +220,6 @@ class _EnsembleKernels:
         self.generation: dict[str, int] = {}
         """Forwards run per tag (for `_CriticOfAction` to check that its buffers are its own)."""
 
-    def _activate(self, h: torch.Tensor) -> None:
-        if self.slope == 0.0:
-            torch.relu_(h)
-        else:
-            torch.nn.functional.leaky_relu_(h, self.slope)
-
-    def _activation_backward(self, grad: torch.Tensor, result: torch.Tensor) -> None:
-        """grad ← grad · activation'(pre-activation), from the activation's output (in place)."""
-        if self.slope == 0.0:
-            torch.ops.aten.threshold_backward.grad_input(grad, result, 0.0, grad_input=grad)
-        else:
-            torch.ops.aten.leaky_relu_backward.grad_input(
-                grad, result, self.slope, True, grad_input=grad
-            )
-
     def forward(self, obs: torch.Tensor, action: torch.Tensor, tag: str) -> torch.Tensor:
         batch, width = obs.shape[0], obs.shape[1] + action.shape[1]
         saved = self._saved.get((tag, batch))
@@ -216,7 +232,7 @@ class _EnsembleKernels:
         h = x.expand(self.n_members, batch, width)
         for layer, out in zip(self.layers[:-1], saved[1:], strict=True):
             h = torch.baddbmm(layer.bias, h, layer.weight, out=out)
-            self._activate(h)
+            _activate(h, self.slope)
         self.generation[tag] = self.generation.get(tag, 0) + 1
         last = self.layers[-1]
         return torch.baddbmm(last.bias, h, last.weight).squeeze(-1)
@@ -240,7 +256,7 @@ class _EnsembleKernels:
     ) -> torch.Tensor:
         """From the gradient of layer k's output to that of layer k − 1's pre-activation."""
         out = torch.bmm(grad, self.layers[k].weight.transpose(1, 2), out=buffers[k - 1])
-        self._activation_backward(out, inputs[k])
+        _activation_backward(out, inputs[k], self.slope)
         return out
 
     def backward_params(self, tag: str, dq: torch.Tensor) -> None:
@@ -268,6 +284,101 @@ class _EnsembleKernels:
             grad = self._backprop_hidden(inputs, grad, k, buffers)
         w_action = self.layers[0].weight[:, n_obs:, :]
         return torch.bmm(grad, w_action.transpose(1, 2)).sum(0)
+
+
+def _actor_slope(actor: torch.nn.Module) -> float | None:
+    """The activation slope where `_ActorKernels` covers the actor (a `SquashedGaussianActor` whose
+    trunk alternates `nn.Linear` and one kind of ReLU/LeakyReLU), else None."""
+    if type(actor) is not SquashedGaussianActor or type(actor.head) is not torch.nn.Linear:
+        return None
+    trunk = list(actor.trunk)
+    if len(trunk) % 2 or not all(type(m) is torch.nn.Linear for m in trunk[::2]):
+        return None
+    slopes = {_activation_slope(m) for m in trunk[1::2]}
+    if len(slopes) != 1 or None in slopes:
+        return None
+    return slopes.pop()
+
+
+class _ActorKernels:
+    """The forward and backward of a `SquashedGaussianActor`'s trunk and head (its Linear layers,
+    the activation in place) written out into reused buffers, as `_EnsembleKernels` for the
+    critics: `forward(obs, tag)` gives the head's output `[B, 2·A]` (mean and raw log-std) and
+    keeps the layer inputs of `tag`; `backward_params(tag, grad)` writes the gradients of
+    Σ grad·output with respect to every weight and bias into their `.grad` (overwriting them).
+    The same ops as `nn.Linear` under autograd (`addmm` forward, `mm` backward)."""
+
+    def __init__(self, actor: SquashedGaussianActor, slope: float) -> None:
+        self.actor = actor
+        self.layers: list[torch.nn.Linear] = [
+            m for m in [*actor.trunk, actor.head] if isinstance(m, torch.nn.Linear)
+        ]
+        self.slope = slope
+        self._saved: dict[tuple[str, int], list[torch.Tensor]] = {}
+        self._grads: dict[int, list[torch.Tensor]] = {}
+        self.generation: dict[str, int] = {}
+
+    def forward(self, obs: torch.Tensor, tag: str) -> torch.Tensor:
+        batch = obs.shape[0]
+        saved = self._saved.get((tag, batch))
+        if saved is None:
+            w = self.layers[0].weight
+            saved = [obs, *(w.new_empty(batch, m.out_features) for m in self.layers[:-1])]
+            self._saved[(tag, batch)] = saved
+        saved[0] = obs
+        h = obs
+        for layer, out in zip(self.layers[:-1], saved[1:], strict=True):
+            h = torch.addmm(layer.bias, h, layer.weight.t(), out=out)
+            _activate(h, self.slope)
+        self.generation[tag] = self.generation.get(tag, 0) + 1
+        head = self.layers[-1]
+        return torch.addmm(head.bias, h, head.weight.t())
+
+    def backward_params(self, tag: str, grad: torch.Tensor) -> None:
+        batch = grad.shape[0]
+        inputs = self._saved[(tag, batch)]
+        buffers = self._grads.get(batch)
+        if buffers is None:
+            w = self.layers[0].weight
+            buffers = [w.new_empty(batch, m.out_features) for m in self.layers[:-1]]
+            self._grads[batch] = buffers
+        for k in range(len(self.layers) - 1, -1, -1):
+            layer = self.layers[k]
+            for p in (layer.weight, layer.bias):
+                if p.grad is None or p.grad.shape != p.shape:
+                    p.grad = torch.empty_like(p)
+            assert layer.weight.grad is not None and layer.bias.grad is not None
+            torch.mm(grad.t(), inputs[k], out=layer.weight.grad)
+            torch.sum(grad, 0, out=layer.bias.grad)
+            if k > 0:
+                grad = torch.mm(grad, layer.weight, out=buffers[k - 1])
+                _activation_backward(grad, inputs[k], self.slope)
+
+
+class _ActorOutput(torch.autograd.Function):
+    """The actor head's output `[B, 2·A]` through `_ActorKernels`, differentiable in the actor's
+    parameters: the backward writes their gradients into `.grad` itself (so it returns none; pass
+    one parameter as `anchor`, so that autograd calls it)."""
+
+    @staticmethod
+    def forward(
+        ctx: Any, anchor: torch.Tensor, kernels: _ActorKernels, obs: torch.Tensor
+    ) -> torch.Tensor:
+        ctx.kernels = kernels
+        out = kernels.forward(obs, "actor")
+        ctx.generation = kernels.generation["actor"]
+        return out
+
+    @staticmethod
+    def backward(ctx: Any, grad: torch.Tensor) -> tuple[None, None, None]:
+        kernels: _ActorKernels = ctx.kernels
+        if kernels.generation["actor"] != ctx.generation:
+            raise RuntimeError(
+                "the actor ran again before this backward: its saved activations are overwritten "
+                "(backpropagate each actor loss before computing the next)"
+            )
+        kernels.backward_params("actor", grad)
+        return None, None, None
 
 
 class _CriticOfAction(torch.autograd.Function):
@@ -345,6 +456,7 @@ class SACCore:
         self._target_params: list[torch.Tensor] = list(self.critic_target.parameters())
         # Built on first use, and again if a subclass or a caller replaces the module or optimiser.
         self._kernel_cache: dict[str, tuple[torch.nn.Module, _EnsembleKernels | None]] = {}
+        self._actor_cache: tuple[torch.nn.Module, _ActorKernels | None] | None = None
         self._step_cache: dict[str, _AdamStep] = {}
 
     def _kernels(self, name: str) -> _EnsembleKernels | None:
@@ -357,6 +469,37 @@ class SACCore:
             kernels = None if slope is None else _EnsembleKernels(module, slope)
             cached = self._kernel_cache[name] = (module, kernels)
         return cached[1]
+
+    def _actor_kernels(self) -> _ActorKernels | None:
+        """The hand-written trunk and head of `self.actor`, or None where they do not cover it."""
+        cached = self._actor_cache
+        if cached is None or cached[0] is not self.actor:
+            slope = _actor_slope(self.actor)
+            kernels = None
+            if slope is not None:
+                assert isinstance(self.actor, SquashedGaussianActor)
+                kernels = _ActorKernels(self.actor, slope)
+            cached = self._actor_cache = (self.actor, kernels)
+        return cached[1]
+
+    def _sample(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """`self.actor.sample(obs, self.generator)` (with autograd where grad mode is on), through
+        `_ActorKernels` where they apply: the same ops, the same noise."""
+        kernels = self._actor_kernels()
+        if kernels is None:
+            return self.actor.sample(obs, self.generator)
+        if torch.is_grad_enabled():
+            out = _ActorOutput.apply(kernels.layers[0].weight, kernels, obs)
+        else:
+            out = kernels.forward(obs, "target")
+        actor = kernels.actor
+        mean, log_std = out.chunk(2, dim=-1)
+        log_std = log_std.clamp(actor.log_std_min, actor.log_std_max)
+        noise = torch.randn(
+            mean.shape, generator=self.generator, device=mean.device, dtype=mean.dtype
+        )
+        action, log_prob, _ = squash_gaussian(mean, log_std, noise, actor.scale, actor.center)
+        return action, log_prob
 
     def _adam_step(self, name: str) -> _AdamStep:
         """The fast step of `self.<name>` (an optimiser)."""
@@ -390,7 +533,7 @@ class SACCore:
     @torch.no_grad()
     def compute_target(self, batch: Batch) -> torch.Tensor:
         """The soft TD target y for each transition (bootstrapped unless `terminated`)."""
-        next_action, next_log_prob = self.actor.sample(batch.next_obs, self.generator)
+        next_action, next_log_prob = self._sample(batch.next_obs)
         next_q = self._q("critic_target", batch.next_obs, next_action).amin(0)
         soft_value = next_q - self.alpha * next_log_prob
         return batch.reward + self.gamma * (1.0 - batch.terminated) * soft_value
@@ -406,10 +549,11 @@ class SACCore:
         """mean(α·log π(ã|s) − min Q(s, ã)) and log π(ã|s) (for the α loss and diagnostics).
 
         Call with the critics' `requires_grad` off (as `update` does) unless their weight gradients
-        are wanted. With it off, the loss must be backpropagated before the next call (the critics'
-        activations for the backward are kept in buffers that the next call overwrites).
+        are wanted. The loss must be backpropagated before the next call (the activations for the
+        backward are kept in buffers that the next call overwrites), and where `_ActorKernels`
+        cover the actor, that backward overwrites the actor's `.grad` (it does not accumulate).
         """
-        action, log_prob = self.actor.sample(obs, self.generator)
+        action, log_prob = self._sample(obs)
         kernels = self._kernels("critic")
         if kernels is None or self._critic_params[0].requires_grad:
             q = self.critic(obs, action)
@@ -461,7 +605,8 @@ class SACCore:
             alpha_loss = -(self.log_alpha * (log_prob.detach() + self.target_entropy)).mean()
             loss = loss + alpha_loss  # disjoint graphs: one backward gives both gradients
             self.log_alpha.grad = None
-        actor_step.zero_grad()
+        if self._actor_kernels() is None:
+            actor_step.zero_grad()  # (else the backward overwrites every actor gradient)
         loss.backward()
         actor_step.step()
         if self.alpha_optimizer is not None:
