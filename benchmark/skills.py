@@ -378,6 +378,10 @@ def train_skill_model(
     finally:
         bar.close()
 
+    recomputed: dict[str, float] = {}
+    if config.batch_norm_stats == "recomputed" and _batch_norms(model):
+        recompute_batch_norm_statistics(model, data, train_eps, train_starts, config)
+        recomputed = evaluate(model, data, val_starts, config.seed + 1)
     model.eval()
     model.save(out_dir)
     write_curves(out_dir / "curves.csv", rows)
@@ -393,10 +397,51 @@ def train_skill_model(
         },
         "iterations": iteration,
         "final": rows[-1] if rows else {},
+        **({"final_after_batch_norm_recompute": recomputed} if recomputed else {}),
     }
     text = json.dumps(summary, indent=1, sort_keys=True) + "\n"
     atomic_write_text(out_dir / "summary.json", text)
     return summary
+
+
+def _batch_norms(model: SkillModel) -> list[torch.nn.BatchNorm1d]:
+    return [m for m in model.modules() if isinstance(m, torch.nn.BatchNorm1d)]
+
+
+@torch.no_grad()
+def recompute_batch_norm_statistics(
+    model: SkillModel,
+    data: SegmentData,
+    train_eps: np.ndarray,
+    train_starts: np.ndarray,
+    config: SkillConfig,
+) -> None:
+    """Replace every BatchNorm layer's running mean and variance by their plain average over
+    `batch_norm_recompute_batches` training minibatches of the final weights (train-mode forward
+    passes of the VAE and the prior, no weight changes; seeded from the config).
+
+    Why: the running averages that training leaves (an exponential average with momentum 0.1 of
+    batch statistics taken while the weights moved) can differ from the final network's batch
+    statistics by more than the batch spread: on the block data, SPiRL's preset (BatchNorm in a
+    5-layer decoder and a 6-layer prior) reconstructs held-out segments with MSE 0.052 in eval mode
+    against 0.0015 with batch statistics; recomputed, 0.0016."""
+    layers = _batch_norms(model)
+    momenta = [layer.momentum for layer in layers]
+    for layer in layers:
+        layer.reset_running_stats()
+        layer.momentum = None  # a cumulative average
+    rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(3,)))
+    generator = torch.Generator().manual_seed(config.seed + 3)
+    order = _epoch_windows(data, train_eps, train_starts, config, rng)
+    batch = min(config.batch_size, len(order))
+    model.train()
+    for b in range(min(config.batch_norm_recompute_batches, len(order) // batch)):
+        s, a = _to_tensors(*data.gather(order[b * batch : (b + 1) * batch], config.horizon), model)
+        _, z = model.vae.loss(s, a, generator)
+        model.prior.nll(z, s[:, 0])
+    for layer, momentum in zip(layers, momenta, strict=True):
+        layer.momentum = momentum
+    model.eval()
 
 
 def _epoch_windows(
@@ -461,7 +506,11 @@ def plot_curves(path: Path, rows: Sequence[Mapping[str, float]]) -> None:
 
 
 # ---- the stage -------------------------------------------------------------------------------
-KEY_OMITTED_AT_DEFAULT = {"lr_schedule": "constant"}
+KEY_OMITTED_AT_DEFAULT = {
+    "lr_schedule": "constant",
+    "batch_norm_stats": "running",
+    "batch_norm_recompute_batches": 200,
+}
 """Config fields added after skill artifacts had been built: at these values they change nothing
 the training did before they existed, so the key leaves them out and those artifacts keep their
 content address."""

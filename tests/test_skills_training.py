@@ -239,3 +239,29 @@ def test_prior_lr_decays_by_batch_index_as_reskill(tmp_path: Path) -> None:
         else:
             ends = (per_epoch, 2 * per_epoch, 3 * per_epoch)
             assert lrs == pytest.approx([1e-3 * 0.5 ** (it // 5) for it in ends])
+
+
+def test_recomputed_batch_norm_statistics_leave_the_weights_and_replace_the_running_averages(
+    tmp_path: Path,
+) -> None:
+    """`batch_norm_stats: recomputed` (SPiRL's preset) re-estimates every BatchNorm layer's
+    statistics after training from the final weights; the weights are those of `running`, and
+    the summary reports the held-out metrics measured with the new statistics."""
+    from benchmark.skills import train_skill_model
+
+    write_synthetic_dataset(tmp_path / "data", episodes=60)
+    models, summaries = {}, {}
+    for stats in ("running", "recomputed"):
+        config = resolve_skill_config(
+            "spirl", {"epochs": 2, "epoch_cycles": 1, "batch_size": 16, "batch_norm_stats": stats}
+        )
+        out = tmp_path / stats
+        summaries[stats] = train_skill_model(tmp_path / "data", config, out, progress=False)
+        models[stats] = SkillModel.load(out)
+    running, recomputed = (models[k].state_dict() for k in ("running", "recomputed"))
+    stats_keys = {k for k in running if "running_" in k or "num_batches_tracked" in k}
+    weights = running.keys() - stats_keys
+    assert stats_keys and all(torch.equal(running[k], recomputed[k]) for k in weights)
+    assert any(not torch.equal(running[k], recomputed[k]) for k in stats_keys if "running_" in k)
+    assert "final_after_batch_norm_recompute" in summaries["recomputed"]
+    assert "final_after_batch_norm_recompute" not in summaries["running"]

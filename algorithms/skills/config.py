@@ -82,6 +82,13 @@ class SkillConfig(AlgorithmConfig):
     """Hidden sizes of the closed-loop decoder MLP, or [LSTM hidden] of the open-loop decoder."""
     batch_norm: bool = True
     """BatchNorm after each hidden layer of the encoder head and the closed-loop decoder."""
+    batch_norm_stats: Literal["running", "recomputed"] = "running"
+    """The BatchNorm statistics the saved model uses: the running averages training leaves
+    (momentum 0.1; SPiRL and ReSkill), or recomputed after training as the plain average over
+    `batch_norm_recompute_batches` training minibatches of the final weights (ours; see
+    `benchmark.skills.recompute_batch_norm_statistics` for the measured reason)."""
+    batch_norm_recompute_batches: PositiveInt = 200
+    """Training minibatches averaged when `batch_norm_stats: recomputed` (ours)."""
     activation: Literal["leaky_relu", "relu"] = "leaky_relu"
     """Hidden activation of the MLPs (ReSkill: LeakyReLU)."""
     decoder_output: Literal["linear", "tanh"] = "tanh"
@@ -184,6 +191,11 @@ PRESETS: dict[str, dict[str, Any]] = {
         # reference's 40,000 episodes that is ~625,000 iterations, ~5.5 h here at the
         # ~31 iterations/s measured on 2 threads; suites that cannot afford it set epoch_cycles: 1.
         "epoch_cycles": 10,
+        # Deviation (ours): SPiRL keeps BatchNorm's running averages; on the block data they make
+        # the eval-mode decoder reconstruct held-out segments 30x worse than its batch statistics
+        # do (MSE 0.052 vs 0.0016) and replay 14/182 demonstrations; recomputed after training
+        # they match (docs/fidelity.md).
+        "batch_norm_stats": "recomputed",
     },
     # ReSkill's skill model (krishanrana/reskill `reskill/models/skill_vae.py`, `rnvp.py`).
     "reskill": {
