@@ -73,10 +73,12 @@ def test_external_algorithm_from_entry_point_runs_from_a_suite(tmp_path):
     assert len((folder / "evals.csv").read_text().splitlines()) == 1 + 3  # steps 0, 1000, 2000
 
 
-def test_every_shipped_suite_validates_and_lists_its_cells(capsys):
-    """Each suite under suites/ expands with --dry-run (nothing runs, nothing is written)."""
+def test_every_shipped_suite_validates_and_lists_its_cells(capsys, tmp_path):
+    """Each suite under suites/ expands with --dry-run (nothing runs, nothing is written; no cost
+    probes here: `--no-probe` with an empty artifact store)."""
     suites = sorted(Path("suites").glob("*.yaml"))
-    assert {p.stem for p in suites} >= {"smoke", "manipulation", "ablation_dsr"}
+    assert {p.stem for p in suites} >= {"smoke", "manipulation", "ablation_dsr", "quickstart"}
     for path in suites:
-        assert main(["run", str(path), "--dry-run"]) == 0, path
+        command = ["run", str(path), "--dry-run", "--no-probe", "--artifacts", str(tmp_path)]
+        assert main(command) == 0, path
         assert "cells; results would go to" in capsys.readouterr().out
