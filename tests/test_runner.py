@@ -184,9 +184,15 @@ def test_sigkill_mid_run_resumes_to_identical_rows(write_suite, tmp_path):
     assert folder is not None, "no checkpoint appeared in time"
     assert not (folder / "done.json").exists(), "the run finished before it could be killed"
 
-    subprocess.run(
-        [*command, "--results", str(results)], check=True, env=env, capture_output=True, timeout=600
+    again = subprocess.run(
+        [*command, "--results", str(results)],
+        check=True,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
+    assert f"resumed  {folder.name}" in again.stderr  # shown as resumed, not as started
     assert (folder / "done.json").exists()
     full = only_run(tmp_path / "full")
     assert eval_table(folder) == eval_table(full)

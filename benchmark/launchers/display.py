@@ -75,11 +75,12 @@ class Display:
         self.workers = max(1, workers)
         self._refresh()
 
-    def started(self, name: str) -> None:
+    def started(self, name: str, resumed: bool = False) -> None:
+        """A run began (`resumed`: from its checkpoint)."""
         budget = self.work[name].steps if name in self.work else None
         self.running[name] = {"steps": 0, "budget": budget, "steps_per_s": 0.0}
         self._started_at[name] = time.monotonic()
-        self._plain(f"started  {name}")
+        self._plain(f"{'resumed' if resumed else 'started':<8} {name}")
         self._refresh()
 
     def update(self, name: str, message: Mapping[str, Any]) -> None:

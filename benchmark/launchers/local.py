@@ -120,8 +120,8 @@ def record_result(
 
 def show_progress(display: Display, name: str, message: Mapping[str, Any]) -> None:
     """Pass a run's progress message (sent from wherever it runs) to the display."""
-    if message.get("event") == "started":
-        display.started(name)
+    if message.get("event") in ("started", "resumed"):
+        display.started(name, resumed=message["event"] == "resumed")
     else:
         display.update(name, message)
 
@@ -158,7 +158,7 @@ def _launch_here(
                 summary.interrupted = True
                 break
             name = cell.folder_name
-            display.started(name)
+            display.started(name, resumed=RunFolder(cell.folder(results)).checkpoint.exists())
             result = run_cell(
                 cell.resolved,
                 cell.folder(results),
@@ -189,7 +189,8 @@ def _run_in_worker(
 ) -> RunResult:
     if _worker_stop.is_set():
         return RunResult(Path(folder), "interrupted")
-    _worker_queue.put((name, {"event": "started"}))
+    resumed = RunFolder(Path(folder)).checkpoint.exists()
+    _worker_queue.put((name, {"event": "resumed" if resumed else "started"}))
     return run_cell(
         resolved,
         Path(folder),

@@ -47,7 +47,10 @@ def _remote_run(
     torch.set_num_threads(TORCH_THREADS)
     if ray.get(stop.is_set.remote()):
         return RunResult(Path(folder), "interrupted")
-    progress.put_nowait((name, {"event": "started"}))
+    from benchmark.store import RunFolder
+
+    resumed = RunFolder(Path(folder)).checkpoint.exists()
+    progress.put_nowait((name, {"event": "resumed" if resumed else "started"}))
     return run_cell(
         resolved,
         Path(folder),
