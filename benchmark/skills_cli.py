@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from typing import Any
 
@@ -98,10 +99,10 @@ def run_skills_command(args: argparse.Namespace) -> int:
     )
     summary = json.loads((path / "summary.json").read_text())
     final = summary.get("final", {})
-    print(
-        f"held-out reconstruction MSE {final.get('val_recon_mse', float('nan')):.4g}, "
-        f"prior NLL {final.get('val_prior_nll', float('nan')):.4g}",
-        file=sys.stderr,
-    )
+    mse, nll = final.get("val_recon_mse", math.nan), final.get("val_prior_nll", math.nan)
+    recomputed = summary.get("final_after_batch_norm_recompute")
+    if recomputed:  # what the saved model gives (its BatchNorm statistics were re-estimated)
+        mse, nll = recomputed["recon_mse"], recomputed["prior_nll"]
+    print(f"held-out reconstruction MSE {mse:.4g}, prior NLL {nll:.4g}", file=sys.stderr)
     print(path)
     return EXIT_OK
