@@ -191,6 +191,8 @@ def main(argv: list[str] | None = None) -> int:
             "kl": curves[-1]["val_kl"],
             "first_epoch_recon_mse": curves[0]["val_recon_mse"],
             "first_epoch_prior_nll": curves[0]["val_prior_nll"],
+            # the saved model's, when its BatchNorm statistics were re-estimated after training
+            "after_batch_norm_recompute": summary.get("final_after_batch_norm_recompute"),
         },
         "epochs": len(curves),
         "iterations": summary["iterations"],
