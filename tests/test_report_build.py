@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -329,3 +331,62 @@ def test_report_lines_by_measure(training) -> None:  # type: ignore[no-untyped-d
     (evaluation,) = report.reference_lines("synthetic/ret", "eval")
     assert (train.value, train.env_steps) == (pytest.approx(0.8), 9000)
     assert (evaluation.value, evaluation.env_steps) == (pytest.approx(0.7), 9000)
+
+
+def test_provenance_shows_the_last_audit_and_the_unscored_runs(tmp_path: Path) -> None:
+    tasks = [SyntheticTask("synthetic/succ", Score("success", 0.0, 1.0))]
+    suite = SyntheticSuite("audit", tasks, ["sac"], [0, 1], known_curve, evaluations=4)
+    results = write_synthetic_results(tmp_path / "audit", suite)
+    same, other = sorted(p.name for p in results.iterdir() if p.is_dir())
+    extra = "sac-synthetic_succ-s7-0123456789ab"  # a run of an earlier version of the suite
+    shutil.copytree(results / same, results / extra)
+    (results / "verify.json").write_text(
+        json.dumps(
+            {
+                "time": "2031-04-05T06:07:08+00:00",
+                "results": str(results.resolve()),
+                "sample": 2,
+                "steps": 2000,
+                "seed": 5,
+                "finished_cells": 2,
+                "ok": False,
+                "cells": [
+                    {"folder": same, "verdict": "same", "rows_compared": 3, "rerun_steps": 2000},
+                    {
+                        "folder": other,
+                        "verdict": "differs",
+                        "rows_compared": 3,
+                        "rerun_steps": 2100,
+                        "differences": ["step 1000: return stored 0.5, rerun 0.25"],
+                        "provenance_differences": ["git sha: run 'a', now 'b'"],
+                    },
+                ],
+            }
+        )
+    )
+    options = ReportOptions(lookup=synthetic_lookup(tasks), **FAST)
+    output = generate_report(results, tmp_path / "out", options)
+    text = output.markdown.read_text()
+    provenance = text[text.index("## Provenance") :]
+    assert "at 2031-04-05T06:07:08+00:00" in provenance
+    assert "2 of 2 finished cells" in provenance and "for at least 2000 env steps" in provenance
+    assert "1 differ." in provenance
+    assert f"| {same} | same | 2000 | 3 | – |" in provenance
+    assert (
+        f"| {other} | differs | 2100 | 3 | 2: step 1000: return stored 0.5, rerun 0.25 … |"
+        in provenance
+    )
+    assert f"| {extra} | not scored | finished |" in provenance
+    assert extra not in text[: text.index("## Provenance")]  # not scored anywhere else
+    html = output.index.read_text()
+    assert '<td class="status-differs">differs</td>' in html and extra in html
+    source = json.loads((tmp_path / "out" / "source.json").read_text())
+    assert source["runs_not_in_suite"] == [extra]
+
+    # without an audit the section says so; a corrupt one is named, not fatal
+    (results / "verify.json").unlink()
+    text = generate_report(results, tmp_path / "out", options).markdown.read_text()
+    assert "No audit: `verify.json` is absent" in text
+    (results / "verify.json").write_text("{not json")
+    text = generate_report(results, tmp_path / "out", options).markdown.read_text()
+    assert "`verify.json` cannot be read" in text

@@ -61,8 +61,9 @@ from benchmark.report.tables import (
     shown,
     shown_interval,
 )
-from benchmark.store import atomic_write_text
+from benchmark.store import RunFolder, atomic_write_text
 from benchmark.tasks.base import Reference
+from benchmark.verify import AUDIT_FILE
 
 REPORT_PACKAGES = ("rliable", "arch", "numpy", "scipy", "pandas", "matplotlib", "seaborn")
 CURVE_REPS = 2_000
@@ -132,10 +133,18 @@ def _fmt_value(value: Any) -> str:
 class _Report:
     """The analysis of one results folder (built once, then written)."""
 
-    def __init__(self, results: Results, options: ReportOptions, out: Path) -> None:
+    def __init__(
+        self,
+        results: Results,
+        options: ReportOptions,
+        out: Path,
+        unlisted: Sequence[str] = (),
+    ) -> None:
         self.results = results
         self.options = options
         self.out = out
+        self.unlisted = list(unlisted)
+        """Run folders on disk that suite.json does not list (not scored)."""
         self.rule = FinalScoreRule(options.last_k)
         self.scores: list[RunScore] = run_scores(results, self.rule)
         self.by_cell = scores_by_cell(self.scores)
@@ -1032,6 +1041,15 @@ class _Report:
                 "Cells not in the scores (failed, unfinished or missing)",
             )
         )
+        if self.unlisted:
+            self.blocks.append(
+                Table(
+                    ("folder", "status", "on disk"),
+                    text_rows([(n, "not scored", self._disk_state(n)) for n in self.unlisted]),
+                    "Run folders on disk that suite.json does not list (earlier versions of the "
+                    "suite; see suite-history/): not scored",
+                )
+            )
         if self.notes:
             self.blocks += [Paragraph("Left out, and why:"), BulletList(tuple(self.notes))]
         packages: dict[str, set[str]] = {}
@@ -1113,6 +1131,84 @@ class _Report:
                 "tables/cells.csv",
             )
         )
+        self.audit()
+
+    def _disk_state(self, name: str) -> str:
+        run = RunFolder(self.results.path / name)
+        return "finished" if run.is_done() else "failed" if run.failed.is_file() else "unfinished"
+
+    def audit(self) -> None:
+        """The last reproducibility audit (`benchmark verify`, RESULTS/verify.json), if any."""
+        self.blocks.append(Heading("Reproducibility audit", 3))
+        path = self.results.path / AUDIT_FILE
+        if not path.is_file():
+            self.blocks.append(
+                Paragraph(
+                    f"No audit: `{AUDIT_FILE}` is absent (`python -m benchmark verify RESULTS` "
+                    "reruns a sample of finished cells and compares their evaluation rows)."
+                )
+            )
+            return
+        try:
+            audit = json.loads(path.read_text())
+            if not isinstance(audit, dict) or not isinstance(audit.get("cells"), list):
+                raise ValueError("expected an object with a list of cells")
+            cells = audit["cells"]
+            rows = []
+            for entry in cells:
+                folder = str(entry.get("folder", "?"))
+                differences = list(entry.get("differences") or []) + list(
+                    entry.get("provenance_differences") or []
+                )
+                rows.append(
+                    (
+                        folder,
+                        str(entry.get("verdict", "?")),
+                        str(entry.get("rerun_steps", "?")),
+                        str(entry.get("rows_compared", "?")),
+                        "–"
+                        if not differences
+                        else f"{len(differences)}: {differences[0]}"
+                        + (" …" if len(differences) > 1 else ""),
+                    )
+                )
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
+            self.blocks.append(Paragraph(f"`{AUDIT_FILE}` cannot be read ({error}); not shown."))
+            return
+        steps = audit.get("steps")
+        differ = sum(r[1] != "same" for r in rows)
+        listed = {Path(c.folder).name for c in self.results.cells}
+        elsewhere = [r[0] for r in rows if r[0] not in listed]
+        self.blocks.append(
+            Paragraph(
+                f"The last `python -m benchmark verify` ran at {audit.get('time', '?')} "
+                + (
+                    f"on `{audit['results']}` "
+                    if audit.get("results") not in (None, str(self.results.path.resolve()))
+                    else ""
+                )
+                + f"(seed {audit.get('seed', '?')}): {len(rows)} of "
+                f"{audit.get('finished_cells', '?')} finished cells rerun from their config.yaml "
+                + (f"for at least {steps} env steps" if steps else "for their whole budget")
+                + ", their evaluation rows (every column but wall time) and provenance (commit, "
+                "package versions) compared with the stored ones: "
+                + (f"{differ} differ." if differ else "every one the same.")
+                + (
+                    f" Audited folders not in this suite ({len(elsewhere)}): "
+                    + ", ".join(f"`{n}`" for n in elsewhere)
+                    + "."
+                    if elsewhere
+                    else ""
+                )
+            )
+        )
+        self.blocks.append(
+            Table(
+                ("folder", "verdict", "env steps rerun", "eval rows compared", "differences"),
+                text_rows(rows),
+                f"Verdict per audited cell ({AUDIT_FILE})",
+            )
+        )
 
     def summary(self) -> list[Block]:
         results = self.results
@@ -1173,8 +1269,9 @@ def generate_report(
     """Write the report of a results folder (default out: reports/<results folder's name>/, which
     is reports/<suite name>/ for the default results/<suite name>). The report records the folder
     it was built from in source.json, with the run folders on disk that suite.json does not list
-    (earlier versions of the suite: not scored); a default out that holds the report of another
-    results folder is refused (ResultsError: pass `out`)."""
+    (earlier versions of the suite: not scored, and named so in its Provenance section, beside the
+    last `benchmark verify` audit of RESULTS/verify.json if there is one); a default out that
+    holds the report of another results folder is refused (ResultsError: pass `out`)."""
     start = time.perf_counter()
     options = options or ReportOptions()
     results = load_results(results_dir, options.lookup)
@@ -1199,7 +1296,7 @@ def generate_report(
     )
     (out_dir / "figures").mkdir(parents=True, exist_ok=True)
     (out_dir / "tables").mkdir(parents=True, exist_ok=True)
-    report = _Report(results, options, out_dir)
+    report = _Report(results, options, out_dir, unlisted)
     report.build()
     for table in report.tables.values():
         table.write(out_dir / "tables")

@@ -109,7 +109,8 @@ figure { margin: 1rem 0 1.8rem; }
 figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
 figcaption { font-style: italic; color: #444; font-size: .9rem; }
 code { background: #f3f4f6; padding: 0 .2rem; border-radius: 3px; font-size: .9em; }
-.status-failed, .status-missing, .status-unfinished { color: #a40000; font-weight: 600; }
+.status-failed, .status-missing, .status-unfinished, .status-differs {
+  color: #a40000; font-weight: 600; }
 .tablewrap { overflow-x: auto; max-height: 32rem; }
 nav { font-size: .9rem; background: #f7f7f9; padding: .5rem 1rem; border-radius: 6px; }
 nav a { margin-right: .8rem; }
@@ -137,7 +138,7 @@ def _anchor(text: str) -> str:
     return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")
 
 
-_STATUS_WORDS = {"failed", "missing", "unfinished"}
+_STATUS_WORDS = {"failed", "missing", "unfinished", "differs"}
 
 
 def render_html(title: str, blocks: Sequence[Block], root: Path) -> str:
