@@ -12,7 +12,11 @@
 # (`epoch_cycles: 1`) instead of SPiRL's 10 passes per epoch (~5.5 h per model on 2 cores here).
 # `validation_segments: 2000` only picks which held-out segments a skill build scores each epoch
 # (the training is the same); it matches the models the learning checks built.
-# ESTIMATE: see `python -m benchmark run suites/manipulation-short.yaml --dry-run --workers 2`.
+# Estimate (`python -m benchmark run suites/manipulation-short.yaml --dry-run --workers 2`, this
+# machine, probes of commit 0851d5d): 72 cells of 17.9 CPU-hours (SAC 8.6 h of them, ~110-130 env
+# steps/s; the hierarchical family ~400-1,000, SPiRL ~250-350) and six artifact builds of ~2.9
+# CPU-hours (two datasets of 40,000 episodes, four skill models): ~10.9 h of wall time on an idle
+# 2-core machine, the builds first.
 name: manipulation-short
 description: DSR, ReSkill, SPiRL, the DSR ablations and SAC on the ReSkill tasks, 3 seeds x 300k env steps.
 tasks:
