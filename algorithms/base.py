@@ -56,8 +56,9 @@ class BudgetExhausted(RuntimeError):
 
 
 class Policy(Protocol):
-    """A deterministic policy as the harness evaluates it. `reset` is called at each episode start
-    (hierarchical policies drop their current skill there)."""
+    """A policy as the harness evaluates it: deterministic, or sampling from noise seeded so that
+    episode i of every evaluation draws the same (SPiRL's stochastic evaluation). `reset` is
+    called at each episode start (hierarchical policies drop their current skill there)."""
 
     def reset(self) -> None: ...
 
@@ -141,7 +142,7 @@ class Algorithm(ABC):
 
     @abstractmethod
     def eval_policy(self) -> Policy:
-        """The deterministic policy to evaluate now."""
+        """The policy to evaluate now (a snapshot: later training must not change it)."""
 
     @abstractmethod
     def state_dict(self) -> dict[str, Any]:
