@@ -82,7 +82,12 @@ from pydantic import Field
 from torch import nn
 
 from algorithms.base import PositiveFloat, PositiveInt, TrainContext
-from algorithms.common.hierarchical import HierarchicalPPO, HierarchicalPPOConfig, WeightFn
+from algorithms.common.hierarchical import (
+    COST_HINTS,
+    HierarchicalPPO,
+    HierarchicalPPOConfig,
+    WeightFn,
+)
 from algorithms.common.numpy_mlp import NumpyMLP
 from algorithms.common.ppo import GaussianPolicy, normalize
 from algorithms.common.rnd import RND, NumpyRND, refinement_weight
@@ -333,17 +338,13 @@ class DSR(HierarchicalPPO):
 
 register_algorithm(
     "dsr",
-    probe_overrides={"hl_steps_per_epoch": 100},
-    probe_steps=1000,
-    warmup_env_steps=lambda config: config.hl_steps_per_epoch * config.skills.resolve().horizon,
+    **COST_HINTS,
 )(DSR)
 register_algorithm(
     "direct_refinement",
     preset={"refinement": "direct"},
     summary="DirectRefinement (residual reading): DSR with the residual at weight 1 (no RND).",
-    probe_overrides={"hl_steps_per_epoch": 100},
-    probe_steps=1000,
-    warmup_env_steps=lambda config: config.hl_steps_per_epoch * config.skills.resolve().horizon,
+    **COST_HINTS,
 )(DSR)
 register_algorithm(
     "direct_refinement_decoder",
@@ -352,15 +353,11 @@ register_algorithm(
         "DirectRefinement (decoder reading): DSR fine-tuning a copy of the skill decoder as its "
         "low-level policy, no residual network, no RND."
     ),
-    probe_overrides={"hl_steps_per_epoch": 100},
-    probe_steps=1000,
-    warmup_env_steps=lambda config: config.hl_steps_per_epoch * config.skills.resolve().horizon,
+    **COST_HINTS,
 )(DSR)
 register_algorithm(
     "no_refinement",
     preset={"refinement": "none"},
     summary="NoRefinement: DSR with the frozen skills alone (no residual).",
-    probe_overrides={"hl_steps_per_epoch": 100},
-    probe_steps=1000,
-    warmup_env_steps=lambda config: config.hl_steps_per_epoch * config.skills.resolve().horizon,
+    **COST_HINTS,
 )(DSR)

@@ -34,7 +34,12 @@ import torch
 from pydantic import Field
 
 from algorithms.base import PositiveInt, TrainContext
-from algorithms.common.hierarchical import HierarchicalPPO, HierarchicalPPOConfig, WeightFn
+from algorithms.common.hierarchical import (
+    COST_HINTS,
+    HierarchicalPPO,
+    HierarchicalPPOConfig,
+    WeightFn,
+)
 from algorithms.common.ppo import ValueFunction, gae_over_episodes, normalize, value_update
 from algorithms.registry import register_algorithm
 
@@ -69,9 +74,7 @@ _PYRAMID = {"gate_c": 45_000.0, "gate_k": 1.25e-4, "hl_steps_per_epoch": 2000}
     # ReSkill's per-task configs: PyramidStack's C, k and HL steps per epoch differ; TableCleanup,
     # SlipperyPush and ComplexHook use the class defaults (C 18000, k 1e-3, 3000 HL steps).
     task_defaults={"reskill/pyramid_stack": _PYRAMID},
-    probe_overrides={"hl_steps_per_epoch": 100},
-    probe_steps=1000,
-    warmup_env_steps=lambda config: config.hl_steps_per_epoch * config.skills.resolve().horizon,
+    **COST_HINTS,
 )
 class ReSkill(HierarchicalPPO):
     """ReSkill: PPO over a flow prior's base space + a gated residual PPO on the decoded actions."""

@@ -89,6 +89,21 @@ class HierarchicalPPOConfig(AlgorithmConfig):
     """Clip the executed action to the action box (ours; the Fetch envs clip to it as well)."""
 
 
+def _first_epoch_env_steps(config: Any) -> int:
+    """The env steps of the first epoch, which acts without any update yet."""
+    return int(config.hl_steps_per_epoch * config.skills.resolve().horizon)
+
+
+COST_HINTS: dict[str, Any] = {
+    "probe_overrides": {"hl_steps_per_epoch": 100},
+    "probe_steps": 1000,
+    "warmup_env_steps": _first_epoch_env_steps,
+}
+"""The registry's cost hints, the same for every algorithm on this core
+(`register_algorithm(..., **COST_HINTS)`): a cost probe takes epochs of 100 skills, so that an
+update falls within its 1,000 timed steps, and the first epoch runs at the acting rate."""
+
+
 class SkillRollout:
     """One epoch's on-policy data: a row per env step and a row per high-level step (skill).
 
