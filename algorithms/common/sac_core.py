@@ -182,6 +182,15 @@ def _activation_backward(grad: torch.Tensor, result: torch.Tensor, slope: float)
         torch.ops.aten.leaky_relu_backward.grad_input(grad, result, slope, True, grad_input=grad)
 
 
+def _grad_buffers(weight: torch.Tensor, bias: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """A layer's weight and bias `.grad` tensors, allocated once and then written in place."""
+    for p in (weight, bias):
+        if p.grad is None or p.grad.shape != p.shape:
+            p.grad = torch.empty_like(p)
+    assert weight.grad is not None and bias.grad is not None
+    return weight.grad, bias.grad
+
+
 def _ensemble_slope(critic: torch.nn.Module) -> float | None:
     """The negative slope of the critic's activation (0 for ReLU) where `_EnsembleKernels` covers
     the critic (a plain `QEnsemble` of `EnsembleLinear` layers with ReLU or LeakyReLU(slope >= 0)),
@@ -266,12 +275,9 @@ class _EnsembleKernels:
         grad = dq.unsqueeze(-1)
         for k in range(len(self.layers) - 1, -1, -1):
             layer = self.layers[k]
-            for p in (layer.weight, layer.bias):
-                if p.grad is None or p.grad.shape != p.shape:
-                    p.grad = torch.empty_like(p)
-            assert layer.weight.grad is not None and layer.bias.grad is not None
-            torch.bmm(inputs[k].transpose(1, 2), grad, out=layer.weight.grad)
-            torch.sum(grad, 1, keepdim=True, out=layer.bias.grad)
+            weight_grad, bias_grad = _grad_buffers(layer.weight, layer.bias)
+            torch.bmm(inputs[k].transpose(1, 2), grad, out=weight_grad)
+            torch.sum(grad, 1, keepdim=True, out=bias_grad)
             if k > 0:
                 grad = self._backprop_hidden(inputs, grad, k, buffers)
 
@@ -344,12 +350,9 @@ class _ActorKernels:
             self._grads[batch] = buffers
         for k in range(len(self.layers) - 1, -1, -1):
             layer = self.layers[k]
-            for p in (layer.weight, layer.bias):
-                if p.grad is None or p.grad.shape != p.shape:
-                    p.grad = torch.empty_like(p)
-            assert layer.weight.grad is not None and layer.bias.grad is not None
-            torch.mm(grad.t(), inputs[k], out=layer.weight.grad)
-            torch.sum(grad, 0, out=layer.bias.grad)
+            weight_grad, bias_grad = _grad_buffers(layer.weight, layer.bias)
+            torch.mm(grad.t(), inputs[k], out=weight_grad)
+            torch.sum(grad, 0, out=bias_grad)
             if k > 0:
                 grad = torch.mm(grad, layer.weight, out=buffers[k - 1])
                 _activation_backward(grad, inputs[k], self.slope)
