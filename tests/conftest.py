@@ -71,16 +71,20 @@ def write_suite(tmp_path: Path) -> Callable[..., Path]:
 
 class RandomActingAlgorithm(Algorithm):
     """Test helper: acts uniformly at random, evaluates the zero action and holds no state.
-    Subclasses set `config_class` and may add work after each env step in `on_step`."""
+    Subclasses set `config_class`, may act otherwise in `train_action` and may add work after each
+    env step in `on_step`."""
 
     def train(self, ctx: TrainContext) -> None:
         while not ctx.done:
             ctx.env.reset()
             done = False
             while not done and not ctx.done:
-                *_, terminated, truncated, _ = ctx.env.step(ctx.env.action_space.sample())
+                *_, terminated, truncated, _ = ctx.env.step(self.train_action(ctx))
                 done = terminated or truncated
                 self.on_step(ctx)
+
+    def train_action(self, ctx: TrainContext) -> np.ndarray:
+        return ctx.env.action_space.sample()
 
     def on_step(self, ctx: TrainContext) -> None:
         pass

@@ -261,14 +261,8 @@ if "test_annotating" not in ALGORITHMS:
 
         config_class = AnnotatingConfig
 
-        def train(self, ctx: TrainContext) -> None:  # a fixed action: rows comparable across runs
-            while not ctx.done:
-                ctx.env.reset()
-                done = False
-                while not done and not ctx.done:
-                    *_, terminated, truncated, _ = ctx.env.step(np.full(1, 0.5, np.float32))
-                    done = terminated or truncated
-                    self.on_step(ctx)
+        def train_action(self, ctx: TrainContext) -> np.ndarray:  # rows comparable across runs
+            return np.full(1, 0.5, np.float32)
 
         def on_step(self, ctx: TrainContext) -> None:
             if ctx.steps > 200:
