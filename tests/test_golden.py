@@ -93,7 +93,7 @@ def curve(method: str, task: str, seed: int, steps: np.ndarray) -> np.ndarray:
 
 
 def check(name: str, produced: bytes) -> None:
-    """Compare `produced` with the golden file `name` byte for byte (or record it in update mode)."""
+    """Compare `produced` with the golden file `name` byte for byte (update mode: record it)."""
     path = GOLDEN / name
     if UPDATE:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -155,10 +155,8 @@ def test_seeded_runs_and_skill_model_are_unchanged(write_suite, tmp_path):
     for algorithm, suite in (("sac", SAC_SUITE), ("dsr", DSR_SUITE)):
         results = tmp_path / algorithm
         path = write_suite(suite, f"{algorithm}.yaml")
-        code = main(
-            ["run", str(path), "--results", str(results), "--artifacts", str(artifacts)]
-            + ["--workers", "1"]
-        )
+        stores = ["--results", str(results), "--artifacts", str(artifacts)]
+        code = main(["run", str(path), *stores, "--workers", "1"])
         assert code == 0
         [run] = [p for p in results.iterdir() if p.is_dir()]
         evals = (run / "evals.csv").read_text()
