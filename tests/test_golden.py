@@ -128,7 +128,7 @@ def test_report_tables_are_unchanged(tmp_path):
         episodes_per_interval=2,
     )
     results = write_synthetic_results(tmp_path / "results", suite)
-    options = ReportOptions(**FAST, lookup=synthetic_lookup(TASKS))  # type: ignore[arg-type]
+    options = ReportOptions(**FAST, lookup=synthetic_lookup(TASKS))
     output = generate_report(results, tmp_path / "report", options)
     tables = sorted((output.out / "tables").iterdir())
     assert tables, "the report wrote no tables"
