@@ -18,6 +18,7 @@ _BUILTIN_FAMILIES = (
     "benchmark.tasks.gym_tasks",
     "benchmark.tasks.metaworld_tasks",
     "benchmark.tasks.reskill",
+    "benchmark.tasks.robosuite_tasks",
 )
 _builtins_loaded = False
 
