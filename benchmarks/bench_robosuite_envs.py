@@ -2,7 +2,7 @@
 both against the physics limit of the same model, measured in the same run.
 
 Three timings per task, interleaved episode by episode on the same random actions in [-1, 1]:
-- **adapter**: `benchmark.tasks.robosuite_tasks.RobosuiteEnv.step` (the gymnasium env the harness
+- **adapter**: `benchmark.tasks.robosuite.tasks.RobosuiteEnv.step` (the gymnasium env the harness
   sees: clipping, robosuite's step, the observation vector, `_check_success`);
 - **robosuite**: the same configured robosuite env's own `step` (no renderer, no cameras, unused
   observables off, soft resets), i.e. what the adapter adds is the difference;
@@ -28,7 +28,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from benchmark.tasks.robosuite_tasks import ROBOSUITE_TASKS, RobosuiteEnv
+from benchmark.tasks.robosuite.tasks import ROBOSUITE_TASKS, RobosuiteEnv
 
 ADAPTER_TARGET = 0.9
 PHYSICS_TARGET = 0.4

@@ -12,7 +12,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from benchmark.tasks import get_task
-from benchmark.tasks.robosuite_tasks import (
+from benchmark.tasks.robosuite.tasks import (
     OBJECT_STATE_DIMS,
     PROPRIO_DIM,
     ROBOSUITE_TASKS,

@@ -18,7 +18,7 @@ _BUILTIN_FAMILIES = (
     "benchmark.tasks.gym_tasks",
     "benchmark.tasks.metaworld_tasks",
     "benchmark.tasks.reskill",
-    "benchmark.tasks.robosuite_tasks",
+    "benchmark.tasks.robosuite",
 )
 _builtins_loaded = False
 
