@@ -16,6 +16,7 @@ from rliable import metrics
 
 from benchmark.report import ReportOptions, add_report_command, generate_report, load_results
 from benchmark.report import aggregates as agg
+from benchmark.report.published import reference_lines
 from benchmark.report.synthetic import (
     SyntheticSuite,
     SyntheticTask,
@@ -324,11 +325,9 @@ def test_references_compare_like_with_like(training) -> None:  # type: ignore[no
 
 
 def test_report_lines_by_measure(training) -> None:  # type: ignore[no-untyped-def]
-    from benchmark.report.build import _Report
-
-    report = _Report(training.results, ReportOptions(**FAST), training.out)
-    (train,) = report.reference_lines("synthetic/ret", "training")
-    (evaluation,) = report.reference_lines("synthetic/ret", "eval")
+    info = training.results.tasks["synthetic/ret"]
+    (train,) = reference_lines(info, "training")
+    (evaluation,) = reference_lines(info, "eval")
     assert (train.value, train.env_steps) == (pytest.approx(0.8), 9000)
     assert (evaluation.value, evaluation.env_steps) == (pytest.approx(0.7), 9000)
 

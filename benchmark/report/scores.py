@@ -13,7 +13,7 @@ few of them lowers the variance of a single noisy evaluation.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -116,7 +116,7 @@ class ScoreMatrix:
 
 
 def score_matrix(
-    by_cell: dict[tuple[str, str], list[RunScore]], method: str, tasks: Sequence[str]
+    by_cell: Mapping[tuple[str, str], list[RunScore]], method: str, tasks: Sequence[str]
 ) -> ScoreMatrix | None:
     """The method's (runs × tasks) matrix over `tasks`, or None if a task has no run.
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import csv
 import io
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -91,3 +91,8 @@ def interval_values(interval: Interval | None) -> tuple[Value, Value, Value]:
 
 def rows_of(rows: Sequence[Sequence[Value]]) -> tuple[tuple[Value, ...], ...]:
     return tuple(tuple(r) for r in rows)
+
+
+def text_rows(rows: Iterable[Sequence[object]]) -> tuple[tuple[str, ...], ...]:
+    """Rows of already formatted report cells."""
+    return tuple(tuple(str(c) for c in row) for row in rows)

@@ -1,0 +1,266 @@
+"""Provenance: the evaluation protocol, every cell and its status (each one not scored named with
+its reason), what the report left out, and the package versions of the runs and of the report."""
+
+from __future__ import annotations
+
+import importlib.metadata
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from benchmark.report.context import ReportContext
+from benchmark.report.render import Block, BulletList, Heading, Paragraph, Table
+from benchmark.report.section import Section, joined
+from benchmark.report.tables import DataTable, Value, shown, text_rows
+from benchmark.store import RunFolder
+
+REPORT_PACKAGES = ("rliable", "arch", "numpy", "scipy", "pandas", "matplotlib", "seaborn")
+"""The report's own dependencies, whose versions it states."""
+
+STATUS_ORDER = ("done", "failed", "unfinished", "missing")
+
+CELL_COLUMNS = (
+    "folder",
+    "algorithm",
+    "variant",
+    "task",
+    "seed",
+    "status",
+    "evaluations",
+    "last_step",
+    "budget",
+    "final_score",
+    "reason",
+)
+
+
+@dataclass(frozen=True)
+class CellRow:
+    """One run folder of the suite: its cell, status, progress and final score."""
+
+    folder: str
+    algorithm: str
+    variant: str
+    task: str
+    seed: int
+    status: str
+    evaluations: int
+    last_step: int | None
+    budget: int | None
+    final_score: float | None
+    """None unless the run finished."""
+    reason: str
+
+    def values(self) -> tuple[Value, ...]:
+        """The row of tables/cells.csv (CELL_COLUMNS)."""
+        return (
+            self.folder,
+            self.algorithm,
+            self.variant,
+            self.task,
+            self.seed,
+            self.status,
+            self.evaluations,
+            self.last_step,
+            self.budget,
+            self.final_score,
+            self.reason,
+        )
+
+    def shown(self) -> tuple[str, ...]:
+        """The row as the report shows it."""
+        return (
+            self.folder,
+            self.status,
+            str(self.evaluations),
+            shown(self.last_step),
+            shown(self.final_score),
+        )
+
+
+def provenance(context: ReportContext, notes: Sequence[str]) -> Section:
+    """The Provenance section (the audit follows it: `sections.audit`).
+
+    Args:
+        context: the scored results.
+        notes: what the context and the other sections left out, and why, in report order.
+
+    Returns:
+        The protocol, the runs and their statuses, the notes, the versions and the cells table.
+    """
+    return joined(
+        Section(blocks=(Heading("Provenance"),)),
+        _protocol(context),
+        _runs(context),
+        _notes(notes),
+        _versions(context),
+        _cells(context),
+    )
+
+
+def _protocol(context: ReportContext) -> Section:
+    """The evaluation protocol and each task's score normalisation."""
+    results = context.results
+    suite = results.suite
+    evaluation = suite.get("eval", {})
+    budgets = sorted({c.budget for c in results.cells if c.budget is not None})
+    options = context.options
+    protocol = BulletList(
+        (
+            f"budget: {suite.get('budget')} env steps per run, the same for every "
+            "algorithm"
+            + (
+                f" (run configs: {', '.join(map(str, budgets))})"
+                if budgets and budgets != [suite.get("budget")]
+                else ""
+            ),
+            f"evaluation: at step 0, every {evaluation.get('interval')} env steps and at "
+            f"the end of the budget, {evaluation.get('episodes')} episodes of the "
+            "deterministic policy on a separate eval env; episode i of every evaluation "
+            "starts from the same seed, derived from the run seed",
+            f"final score: {context.rule.describe()}",
+            "success: an episode in which info['success'] was ever true",
+            f"seeds: {', '.join(str(s) for s in suite.get('seeds', []))}",
+            f"bootstrap: base seed {options.seed}; aggregates and ablations "
+            f"{options.reps} replicates, profiles and P(X > Y) "
+            f"{options.profile_reps}, per task {options.task_reps}, curves "
+            f"{options.curve_reps}",
+        )
+    )
+    normalisation = Table(
+        ("task", "score", "low", "high", "source"),
+        text_rows(
+            (
+                t,
+                "raw return" if i.score is None else i.score.kind,
+                "–" if i.score is None else f"{i.score.low:g}",
+                "–" if i.score is None else f"{i.score.high:g}",
+                i.note if i.score is None else (i.score.source or "–"),
+            )
+            for t, i in results.tasks.items()
+        ),
+        "Score normalisation per task (raw-return tasks are flagged and left out of "
+        "the aggregates)",
+    )
+    return Section((Heading("Evaluation protocol", 3), protocol, normalisation))
+
+
+def _disk_state(context: ReportContext, name: str) -> str:
+    """What a run folder that suite.json does not list holds: finished, failed or unfinished."""
+    run = RunFolder(context.results.path / name)
+    return "finished" if run.is_done() else "failed" if run.failed.is_file() else "unfinished"
+
+
+def _runs(context: ReportContext) -> Section:
+    """The results folder, its cells by status, those not scored and the unlisted folders."""
+    results = context.results
+    counts = Counter(c.status for c in results.cells)
+    blocks: list[Block] = [
+        Heading("Runs", 3),
+        Paragraph(
+            f"Results folder `{results.path}`, suite `{results.name}` from "
+            f"`{results.source or '?'}`"
+            + (f" with --set {' '.join(results.set_values)}" if results.set_values else "")
+            + f": {len(results.cells)} cells; "
+            + ", ".join(f"{counts[s]} {s}" for s in STATUS_ORDER)
+            + "."
+        ),
+        Table(
+            ("status", "cell", "folder", "reason"),
+            text_rows(
+                (c.status, f"{c.method} on {c.task}, seed {c.seed}", c.folder, c.reason)
+                for c in results.cells
+                if c.status != "done"
+            ),
+            "Cells not in the scores (failed, unfinished or missing)",
+        ),
+    ]
+    if context.unlisted:
+        blocks.append(
+            Table(
+                ("folder", "status", "on disk"),
+                text_rows((n, "not scored", _disk_state(context, n)) for n in context.unlisted),
+                "Run folders on disk that suite.json does not list (earlier versions of the "
+                "suite; see suite-history/): not scored",
+            )
+        )
+    return Section(tuple(blocks))
+
+
+def _notes(notes: Sequence[str]) -> Section:
+    if not notes:
+        return Section()
+    return Section((Paragraph("Left out, and why:"), BulletList(tuple(notes))))
+
+
+def _version(package: str) -> str:
+    try:
+        return importlib.metadata.version(package)
+    except importlib.metadata.PackageNotFoundError:
+        return "not installed"
+
+
+def _run_versions(context: ReportContext) -> list[tuple[str, str]]:
+    """(package, its versions) from the runs' provenance.json, then (git) and (python) rows."""
+    packages: dict[str, set[str]] = {}
+    git: Counter[str] = Counter()
+    pythons: Counter[str] = Counter()
+    for cell in context.results.cells:
+        for session in cell.provenance.get("sessions", []):
+            for name, version in (session.get("packages") or {}).items():
+                packages.setdefault(name, set()).add(str(version))
+            info = session.get("git") or {}
+            sha = str(info.get("sha", "unknown"))
+            git[sha[:12] + (" (dirty)" if info.get("dirty") else "")] += 1
+            where = f"Python {session.get('python', '?')} on {session.get('platform', '?')}"
+            pythons[where] += 1
+    return [
+        *((n, ", ".join(sorted(v))) for n, v in sorted(packages.items())),
+        ("(git)", ", ".join(f"{k}: {v} sessions" for k, v in sorted(git.items()))),
+        ("(python)", "; ".join(f"{k}: {v} sessions" for k, v in sorted(pythons.items()))),
+    ]
+
+
+def _versions(context: ReportContext) -> Section:
+    """The versions the runs recorded, and the report's own."""
+    runs = Table(
+        ("package", "versions in the runs"),
+        text_rows(_run_versions(context)),
+        "Versions recorded in the runs' provenance.json (a package with two versions "
+        "means runs differ)",
+    )
+    own = Table(
+        ("package", "version"),
+        text_rows((p, _version(p)) for p in REPORT_PACKAGES),
+        "The report's own environment",
+    )
+    return Section((runs, own))
+
+
+def _cells(context: ReportContext) -> Section:
+    """Every run folder of the suite: the cells table and its rendering."""
+    score_of = {s.folder: s.score for s in context.scores}
+    rows = [
+        CellRow(
+            folder=c.folder,
+            algorithm=c.algorithm,
+            variant=c.variant,
+            task=c.task,
+            seed=c.seed,
+            status=c.status,
+            evaluations=len(c.steps),
+            last_step=c.last_step,
+            budget=c.budget,
+            final_score=score_of.get(c.folder),
+            reason=c.reason,
+        )
+        for c in context.results.cells
+    ]
+    table = DataTable("cells", CELL_COLUMNS, tuple(r.values() for r in rows))
+    block = Table(
+        ("folder", "status", "evaluations", "last step", "final score"),
+        text_rows(r.shown() for r in rows),
+        "Every run folder of the suite",
+        "tables/cells.csv",
+    )
+    return Section((block,), (table,))
