@@ -297,27 +297,32 @@ def sweep_plot(
                     ax.axhline(base_overall.estimate, color="k", ls=":", lw=1.2)
                 ax.set_xlabel(key)
                 ax.set_ylabel(ylabel)
-        handles: list[Any] = []
-        labels: list[str] = []
-        for ax in axes[:, 0]:
-            h, lab = ax.get_legend_handles_labels()
-            handles += h
-            labels += lab
-        if base:
-            handles.append(plt.Line2D([], [], color="0.3", ls=":"))
-            labels.append("base (suite's config)")
-        fig.legend(
-            handles,
-            labels,
-            loc="outside lower center",
-            ncols=min(4, len(labels)),
-            fontsize=9,
-            frameon=False,
-        )
+        _sweep_legend(fig, axes, bool(base))
         fig.suptitle(
             f"Sweep '{name}': final score against each hyperparameter (mean, 95% CI)", fontsize=11
         )
     return save(fig, path)
+
+
+def _sweep_legend(fig: Figure, axes: np.ndarray, with_base: bool) -> None:
+    """One legend below the panels: the series of each row's first panel, then the base."""
+    handles: list[Any] = []
+    labels: list[str] = []
+    for ax in axes[:, 0]:
+        h, lab = ax.get_legend_handles_labels()
+        handles += h
+        labels += lab
+    if with_base:
+        handles.append(plt.Line2D([], [], color="0.3", ls=":"))
+        labels.append("base (suite's config)")
+    fig.legend(
+        handles,
+        labels,
+        loc="outside lower center",
+        ncols=min(4, len(labels)),
+        fontsize=9,
+        frameon=False,
+    )
 
 
 def _sweep_x(ax: plt.Axes, key: str, points: Sequence[SweepPoint]) -> list[float]:

@@ -142,106 +142,120 @@ def _write_episodes(
     log.close()
 
 
-def write_synthetic_results(root: Path, suite: SyntheticSuite) -> Path:
-    """Write suite.json and every cell's run folder under `root`; returns `root`."""
-    root = Path(root)
-    budget = suite.interval * (suite.evaluations - 1)
+def _cell_entry(
+    suite: SyntheticSuite, task: str, algorithm: str, label: str, seed: int
+) -> dict[str, Any]:
+    """The cell's entry of suite.json (its folder named as `run` names it)."""
+    run_id = hashlib.sha256(f"{suite.name}|{algorithm}|{task}|{label}|{seed}".encode()).hexdigest()[
+        :12
+    ]
+    variant_part = "" if label == "base" else f"-{label}"
+    return {
+        "folder": f"{algorithm}-{task.replace('/', '_')}{variant_part}-s{seed}-{run_id}",
+        "run_id": run_id,
+        "algorithm": algorithm,
+        "task": task,
+        "seed": seed,
+        "variant": label,
+    }
+
+
+def _write_setup(
+    run: RunFolder, suite: SyntheticSuite, entry: Mapping[str, Any], overrides: Mapping[str, Any]
+) -> None:
+    """config.yaml and provenance.json of one run."""
+    seed = entry["seed"]
+    config = {
+        "format": 1,
+        "algorithm": entry["algorithm"],
+        "algorithm_config": dict(overrides),
+        "task": entry["task"],
+        "task_version": "1",
+        "seed": seed,
+        "budget": suite.interval * (suite.evaluations - 1),
+        "eval": {"interval": suite.interval, "episodes": 5},
+        "variant": entry["variant"],
+        "variant_overrides": dict(overrides),
+    }
+    atomic_write_text(run.config, yaml.safe_dump(config, sort_keys=False))
+    session = {
+        "git": {"sha": "0" * 40, "dirty": False},
+        "packages": {"numpy": np.__version__, "synthetic": "1"},
+        "python": "3.11",
+        "platform": "synthetic",
+        "seed": seed,
+    }
+    write_json(
+        run.provenance, {"run_id": entry["run_id"], "seeds": {"run": seed}, "sessions": [session]}
+    )
+
+
+def _write_run(
+    run: RunFolder, suite: SyntheticSuite, task: SyntheticTask, method: str, seed: int, status: str
+) -> None:
+    """evals.csv (all evaluations if done, else the first half), episodes.csv and the status."""
     steps = np.arange(suite.evaluations, dtype=np.int64) * suite.interval
-    cells = []
-    for task in suite.tasks:
-        for algorithm in suite.algorithms:
-            for label, overrides in _labels(suite, algorithm):
-                method = algorithm if label == "base" else f"{algorithm}:{label}"
-                for seed in suite.seeds:
-                    run_id = hashlib.sha256(
-                        f"{suite.name}|{algorithm}|{task.name}|{label}|{seed}".encode()
-                    ).hexdigest()[:12]
-                    variant_part = "" if label == "base" else f"-{label}"
-                    folder = (
-                        f"{algorithm}-{task.name.replace('/', '_')}{variant_part}-s{seed}-{run_id}"
-                    )
-                    cells.append(
-                        {
-                            "folder": folder,
-                            "run_id": run_id,
-                            "algorithm": algorithm,
-                            "task": task.name,
-                            "seed": seed,
-                            "variant": label,
-                        }
-                    )
-                    status = suite.statuses.get((method, task.name, seed), "done")
-                    if status == "missing":
-                        continue
-                    run = RunFolder(root / folder)
-                    config = {
-                        "format": 1,
-                        "algorithm": algorithm,
-                        "algorithm_config": dict(overrides),
-                        "task": task.name,
-                        "task_version": "1",
-                        "seed": seed,
-                        "budget": budget,
-                        "eval": {"interval": suite.interval, "episodes": 5},
-                        "variant": label,
-                        "variant_overrides": dict(overrides),
-                    }
-                    atomic_write_text(run.config, yaml.safe_dump(config, sort_keys=False))
-                    write_json(
-                        run.provenance,
-                        {
-                            "run_id": run_id,
-                            "seeds": {"run": seed},
-                            "sessions": [
-                                {
-                                    "git": {"sha": "0" * 40, "dirty": False},
-                                    "packages": {"numpy": np.__version__, "synthetic": "1"},
-                                    "python": "3.11",
-                                    "platform": "synthetic",
-                                    "seed": seed,
-                                }
-                            ],
-                        },
-                    )
-                    values = suite.curve(method, task.name, seed, steps)
-                    n = len(steps) if status == "done" else max(1, len(steps) // 2)
-                    rows = []
-                    for step, value in zip(steps[:n], values[:n], strict=True):
-                        ret, success = _to_eval(task.score, float(value))
-                        rows.append(
-                            {
-                                "step": int(step),
-                                "return": ret,
-                                "return_std": 1.0,
-                                "success": success,
-                                "episode_length": 100.0,
-                                "wall_time": float(step) / 1000.0,
-                            }
-                        )
-                    atomic_write_text(run.evals, format_eval_rows(rows))
-                    if suite.episodes_per_interval:
-                        _write_episodes(run, suite, task, method, seed, int(steps[n - 1]))
-                    if status == "done":
-                        write_json(run.done, {"steps": budget, "evaluations": n})
-                    elif status == "failed":
-                        run.mark_failed(
-                            "synthetic failure: NaN in loss", "Traceback ...", int(steps[n - 1])
-                        )
-    suite_dict = {
+    values = suite.curve(method, task.name, seed, steps)
+    n = len(steps) if status == "done" else max(1, len(steps) // 2)
+    rows = []
+    for step, value in zip(steps[:n], values[:n], strict=True):
+        ret, success = _to_eval(task.score, float(value))
+        rows.append(
+            {
+                "step": int(step),
+                "return": ret,
+                "return_std": 1.0,
+                "success": success,
+                "episode_length": 100.0,
+                "wall_time": float(step) / 1000.0,
+            }
+        )
+    atomic_write_text(run.evals, format_eval_rows(rows))
+    if suite.episodes_per_interval:
+        _write_episodes(run, suite, task, method, seed, int(steps[n - 1]))
+    if status == "done":
+        budget = suite.interval * (suite.evaluations - 1)
+        write_json(run.done, {"steps": budget, "evaluations": n})
+    elif status == "failed":
+        run.mark_failed("synthetic failure: NaN in loss", "Traceback ...", int(steps[n - 1]))
+
+
+def _suite_dict(suite: SyntheticSuite) -> dict[str, Any]:
+    """The suite as suite.json records it."""
+    return {
         "name": suite.name,
         "description": suite.description,
         "tasks": [t.name for t in suite.tasks],
         "algorithms": {a: {} for a in suite.algorithms},
         "seeds": list(suite.seeds),
-        "budget": budget,
+        "budget": suite.interval * (suite.evaluations - 1),
         "eval": {"interval": suite.interval, "episodes": 5},
         "checkpoint": {"interval": None, "keep": False},
         "variants": [dict(v) for v in suite.variants],
         "include_base": True,
         "device": "cpu",
     }
+
+
+def write_synthetic_results(root: Path, suite: SyntheticSuite) -> Path:
+    """Write suite.json and every cell's run folder under `root`; returns `root`."""
+    root = Path(root)
+    cells = []
+    for task in suite.tasks:
+        for algorithm in suite.algorithms:
+            for label, overrides in _labels(suite, algorithm):
+                method = algorithm if label == "base" else f"{algorithm}:{label}"
+                for seed in suite.seeds:
+                    entry = _cell_entry(suite, task.name, algorithm, label, seed)
+                    cells.append(entry)
+                    status = suite.statuses.get((method, task.name, seed), "done")
+                    if status == "missing":
+                        continue
+                    run = RunFolder(root / entry["folder"])
+                    _write_setup(run, suite, entry, overrides)
+                    _write_run(run, suite, task, method, seed, status)
     write_json(
         root / "suite.json",
-        {"suite": suite_dict, "source": "synthetic", "set": [], "cells": cells},
+        {"suite": _suite_dict(suite), "source": "synthetic", "set": [], "cells": cells},
     )
     return root
