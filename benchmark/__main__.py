@@ -140,9 +140,9 @@ def _parser() -> argparse.ArgumentParser:
     show.add_argument("--json", action="store_true", help="machine-readable output")
     show.set_defaults(handler=_cmd_list)
 
+    from benchmark.datasets.cli import add_dataset_command
     from benchmark.report.cli import add_report_command
     from benchmark.skills_cli import add_skills_command
-    from benchmark.tasks.reskill.cli import add_dataset_command
 
     add_report_command(commands)
     from benchmark.status import add_status_command

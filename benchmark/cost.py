@@ -22,7 +22,7 @@ from one of two sources:
 
 Artifact builds: a dataset costs its episodes at the collection rate of a 20-episode probe of its
 family; a skill model costs its iterations (epochs × epoch_cycles × training windows // batch,
-as `benchmark.skills.train_skill_model` counts them) at the rate of a few iterations of its config
+as `algorithms.skills.training` counts them) at the rate of a few iterations of its config
 on synthetic data, plus its per-epoch validation.
 
 Probe results are cached in the artifact store (`<store>/cost/<hash>/rates.json`, keyed by
@@ -366,10 +366,11 @@ def probe_dataset(family: str) -> DatasetRate:
     Returns:
         Episodes per core second and the kept episodes' lengths.
     """
-    from benchmark.tasks.reskill.collect import generate
+    from benchmark.datasets.families import get_data_family
 
+    collect = get_data_family(family).collect
     start = time.process_time()
-    kept = generate(family, DATASET_PROBE_EPISODES, seed=0, workers=1, progress=False)
+    kept = collect(DATASET_PROBE_EPISODES, 0, noise=True, workers=1, progress=False).episodes
     elapsed = time.process_time() - start
     return DatasetRate(
         DATASET_PROBE_EPISODES / max(elapsed, 1e-9),
@@ -394,7 +395,8 @@ def probe_skill_training(config: Any, obs_dim: int, act_dim: int) -> SkillTraini
     import numpy as np
 
     from algorithms.skills.model import SkillModel
-    from benchmark.skills import SegmentData, evaluate, train_skill_model
+    from algorithms.skills.training import evaluate
+    from benchmark.skills import open_segments, train_skill_model
 
     started = time.perf_counter()
     length = 3 * config.horizon
@@ -412,7 +414,7 @@ def probe_skill_training(config: Any, obs_dim: int, act_dim: int) -> SkillTraini
         train_s = time.process_time() - start
         iterations, _ = skill_iterations(probe_config, [windows] * episodes, 0)
 
-        data = SegmentData(data_dir)
+        data = open_segments(data_dir)
         starts = data.segment_starts(np.arange(data.episodes), config.horizon)
         starts = starts[:SKILL_PROBE_VALIDATION_SEGMENTS]
         model = SkillModel(obs_dim, act_dim, config)
@@ -429,13 +431,15 @@ def _write_random_segments(
 ) -> None:
     import numpy as np
 
-    folder.mkdir(parents=True)
+    from benchmark.datasets.format import Demonstrations, Episode, write_dataset
+
     rng = np.random.default_rng(0)
     steps = episodes * length
-    np.save(folder / "observations.npy", rng.normal(size=(steps, obs_dim)).astype(np.float32))
-    np.save(folder / "actions.npy", rng.uniform(-1, 1, (steps, act_dim)).astype(np.float32))
-    ends = np.arange(1, episodes + 1, dtype=np.int64) * length
-    np.save(folder / "episode_bounds.npy", np.stack([ends - length, ends], 1))
+    obs = rng.normal(size=(steps, obs_dim)).astype(np.float32)
+    act = rng.uniform(-1, 1, (steps, act_dim)).astype(np.float32)
+    rows = [slice(i * length, (i + 1) * length) for i in range(episodes)]
+    kept = [Episode(i, 0, True, obs[r], act[r]) for i, r in enumerate(rows)]
+    write_dataset(folder, Demonstrations(kept, obs_dim, act_dim))
 
 
 def process_start_seconds() -> float:
@@ -517,7 +521,7 @@ def env_rate_key(task_name: str) -> dict[str, Any]:
 
 def dataset_rate_key(family: str) -> dict[str, Any]:
     """The cache key of a family's collection probe."""
-    from benchmark.tasks.reskill.collect import dataset_key
+    from benchmark.datasets.artifact import dataset_key
 
     return {
         "kind": "dataset-rate",
@@ -775,9 +779,9 @@ def required_builds(cells: Sequence[Cell], store: ArtifactStore) -> list[Build]:
     """
     from algorithms.registry import get_algorithm
     from algorithms.skills.config import SkillSelection
+    from benchmark.datasets.artifact import dataset_path
     from benchmark.skills import skill_key
     from benchmark.tasks import get_task
-    from benchmark.tasks.reskill.collect import dataset_key
 
     builds: dict[Path, Build] = {}
     counts: dict[Path, int] = defaultdict(int)
@@ -797,9 +801,7 @@ def required_builds(cells: Sequence[Cell], store: ArtifactStore) -> list[Build]:
         obs_dim, act_dim = spaces[cell.task]
         skills = selection.resolve()
         family = task.data_family
-        data = store.path(
-            "datasets", dataset_key(family, skills.dataset_episodes, skills.dataset_seed)
-        )
+        data = dataset_path(store, family, skills.dataset_episodes, skills.dataset_seed)
         model = store.path("skills", skill_key(data, skills))
         common: dict[str, Any] = {
             "family": family,
@@ -825,7 +827,7 @@ def skill_iterations(
     config: Any, train_windows: Sequence[int], validation_windows: int
 ) -> tuple[int, int]:
     """A skill build's training iterations and held-out segments per epoch, as
-    `train_skill_model` counts them.
+    `algorithms.skills.training.setup_training` counts them.
 
     Args:
         config: the `SkillConfig`.
@@ -871,9 +873,9 @@ def build_seconds(
     if skill_rate is None:
         return None
     if (build.dataset / MANIFEST).exists():
-        from benchmark.skills import SegmentData
+        from benchmark.skills import open_segments
 
-        data = SegmentData(build.dataset)
+        data = open_segments(build.dataset)
         train_eps, val_eps = data.split(config.validation_fraction, config.seed)
         train = data.window_counts(train_eps, config.horizon, config.segment_stride).tolist()
         val = int(data.window_counts(val_eps, config.horizon, config.segment_stride).sum())

@@ -18,7 +18,7 @@ from pydantic import ValidationError
 
 from algorithms.skills.config import preset_names, resolve_skill_config
 from benchmark.artifacts import ArtifactStore
-from benchmark.tasks.reskill.collect import FAMILIES
+from benchmark.datasets.families import data_family_names, spoken_list
 
 EXIT_OK, EXIT_BAD_INPUT = 0, 2
 
@@ -31,7 +31,8 @@ def add_skills_command(subparsers: Any) -> argparse.ArgumentParser:
         "dataset (collected first if missing) and store them as a content-addressed artifact. "
         "Prints the artifact's folder.",
     )
-    parser.add_argument("family", choices=FAMILIES, help="demonstration family: blocks or hook")
+    names = data_family_names()
+    parser.add_argument("family", choices=names, help=f"demonstration family: {spoken_list(names)}")
     parser.add_argument(
         "--preset",
         default="reskill",

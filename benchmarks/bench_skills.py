@@ -31,7 +31,10 @@ import torch
 
 from algorithms.skills.config import resolve_skill_config
 from algorithms.skills.model import SkillModel
-from benchmark.skills import SegmentData, _optimizer, _to_tensors
+from algorithms.skills.segments import SegmentData
+from algorithms.skills.training import make_optimizer, to_tensors
+from benchmark.datasets.format import ACTIONS, EPISODE_BOUNDS, OBSERVATIONS
+from benchmark.skills import open_segments
 
 REFERENCE_EPISODES = 40_000
 EPISODE_STEPS = 30
@@ -45,16 +48,16 @@ def write_arrays(folder: Path, episodes: int, seed: int = 0) -> int:
     folder.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
     steps = episodes * EPISODE_STEPS
-    obs = np.lib.format.open_memmap(folder / "observations.npy", "w+", np.float32, (steps, OBS_DIM))
+    obs = np.lib.format.open_memmap(folder / OBSERVATIONS, "w+", np.float32, (steps, OBS_DIM))
     for lo in range(0, steps, 1 << 18):
         hi = min(lo + (1 << 18), steps)
         obs[lo:hi] = rng.normal(size=(hi - lo, OBS_DIM))
     obs.flush()
     del obs
-    np.save(folder / "actions.npy", rng.uniform(-1, 1, (steps, ACT_DIM)).astype(np.float32))
+    np.save(folder / ACTIONS, rng.uniform(-1, 1, (steps, ACT_DIM)).astype(np.float32))
     ends = np.arange(1, episodes + 1, dtype=np.int64) * EPISODE_STEPS
-    np.save(folder / "episode_bounds.npy", np.stack([ends - EPISODE_STEPS, ends], 1))
-    return sum((folder / n).stat().st_size for n in ("observations.npy", "actions.npy"))
+    np.save(folder / EPISODE_BOUNDS, np.stack([ends - EPISODE_STEPS, ends], 1))
+    return sum((folder / n).stat().st_size for n in (OBSERVATIONS, ACTIONS))
 
 
 class Step:
@@ -65,8 +68,8 @@ class Step:
         self.cfg = resolve_skill_config(preset)
         self.data = data
         self.model = SkillModel(data.obs_dim, data.act_dim, self.cfg).train()
-        self.opt_vae = _optimizer(self.cfg.optimizer, self.model.vae.parameters(), self.cfg.lr)
-        self.opt_prior = _optimizer(
+        self.opt_vae = make_optimizer(self.cfg.optimizer, self.model.vae.parameters(), self.cfg.lr)
+        self.opt_prior = make_optimizer(
             self.cfg.optimizer, self.model.prior.parameters(), self.cfg.prior_lr
         )
         self.starts = data.segment_starts(np.arange(data.episodes), H)
@@ -75,7 +78,7 @@ class Step:
 
     def batch(self) -> tuple[torch.Tensor, torch.Tensor]:
         picked = self.starts[self.rng.integers(len(self.starts), size=BATCH)]
-        return _to_tensors(*self.data.gather(picked, H), self.model)
+        return to_tensors(*self.data.gather(picked, H), self.model)
 
     def __call__(self, batch: tuple[torch.Tensor, torch.Tensor] | None = None) -> None:
         s, a = batch if batch is not None else self.batch()
@@ -99,7 +102,7 @@ def _rate(fn: Any, iterations: int) -> float:
 def block_shaped(tmp_path_factory: pytest.TempPathFactory) -> SegmentData:
     folder = tmp_path_factory.mktemp("block_shaped")
     write_arrays(folder, 2000)
-    return SegmentData(folder)
+    return open_segments(folder)
 
 
 @pytest.mark.parametrize("preset", ["reskill", "spirl"])
@@ -134,7 +137,7 @@ def test_training_throughput(benchmark: Any, block_shaped: SegmentData, preset: 
 
 def _memory_worker(folder: str, barrier: Any, iterations: int) -> dict[str, float]:
     torch.set_num_threads(1)
-    data = SegmentData(folder)
+    data = open_segments(folder)
     barrier.wait()
     mean, std = data.observation_stats(np.arange(data.episodes))
     step = Step(data, "reskill")

@@ -42,6 +42,8 @@ import torch
 from algorithms.skills.config import preset_names, resolve_skill_config
 from algorithms.skills.model import SkillModel
 from benchmark.artifacts import ArtifactStore
+from benchmark.datasets.artifact import dataset_artifact
+from benchmark.datasets.format import read_dataset
 from benchmark.skills import read_curves, skill_artifact
 from benchmark.skills_cli import parse_overrides
 from benchmark.tasks.reskill import collect as reskill_collect
@@ -140,20 +142,20 @@ def main(argv: list[str] | None = None) -> int:
     curves = read_curves(path / "curves.csv")
     model = SkillModel.load(path)
 
-    demos_dir = reskill_collect.collect(
-        FAMILY, args.demo_episodes, args.demo_seed, args.workers, args.root, noise=False
+    demos_dir = dataset_artifact(
+        FAMILY, store, args.demo_episodes, args.demo_seed, workers=args.workers, noise=False
     )
-    demos = reskill_collect.load(demos_dir)
+    demos = read_dataset(demos_dir)
     env = TASK_CLASSES[DATA_TASKS[FAMILY]]()
     decoded_ok = held_ok = recorded_ok = open_loop_ok = tried = 0
     names = reskill_controllers.FAMILY_CONTROLLERS[FAMILY]
     by_controller = {name: {"demos": 0, "replay": 0, "last_skill_held": 0} for name in names}
     for (start, end), (index, controller, ok) in zip(
-        demos["episode_bounds"], demos["episode_info"], strict=True
+        demos.episode_bounds, demos.episode_info, strict=True
     ):
         if not ok:
             continue
-        states, actions = demos["observations"][start:end], demos["actions"][start:end]
+        states, actions = demos.observations[start:end], demos.actions[start:end]
         env_seed = int(reskill_collect.episode_rng(args.demo_seed, int(index)).integers(2**31 - 1))
         obs0, _ = env.reset(seed=env_seed)
         if not np.allclose(obs0, states[0], atol=1e-5):

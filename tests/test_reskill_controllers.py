@@ -12,8 +12,11 @@ import pytest
 
 pytest.importorskip("gymnasium_robotics")
 
+from benchmark.artifacts import ArtifactStore
+from benchmark.datasets.artifact import dataset_artifact
+from benchmark.datasets.format import read_dataset
 from benchmark.tasks.reskill import controllers as ctl
-from benchmark.tasks.reskill.collect import collect, dataset_key, episode_rng, load
+from benchmark.tasks.reskill.collect import dataset_key, episode_rng
 from benchmark.tasks.reskill.envs import HookEnv, PlaceMultiGoalEnv
 
 
@@ -83,33 +86,34 @@ def _digests(folder: Path) -> dict[str, str]:
 
 
 def test_dataset_is_content_addressed_and_byte_identical(tmp_path: Path) -> None:
-    p1 = collect("blocks", episodes=6, seed=3, workers=1, out_dir=tmp_path / "a", progress=False)
-    p2 = collect("blocks", episodes=6, seed=3, workers=2, out_dir=tmp_path / "b", progress=False)
+    a, b = ArtifactStore(tmp_path / "a"), ArtifactStore(tmp_path / "b")
+    p1 = dataset_artifact("blocks", a, 6, 3, workers=1, progress=False)
+    p2 = dataset_artifact("blocks", b, 6, 3, workers=2, progress=False)
     assert p1.name == p2.name
     assert _digests(p1) == _digests(p2)
-    assert collect("blocks", episodes=6, seed=3, out_dir=tmp_path / "a", progress=False) == p1
-    data = load(p1)
-    meta = data["metadata"]
+    assert dataset_artifact("blocks", a, 6, 3, progress=False) == p1
+    data = read_dataset(p1)
+    meta = data.metadata
     assert meta["task"] == "reskill/place_multigoal" and meta["task_version"] == "1"
     assert meta["seed"] == 3 and meta["controllers"] == ["pick_and_place", "push"]
     assert meta["noise"]["scale"] == 0.5 and meta["noise"]["octaves"] == 3
-    bounds = data["episode_bounds"]
-    assert data["observations"].dtype == np.float32 and data["observations"].shape[1] == 25
-    assert data["actions"].shape == (data["observations"].shape[0], 4)
-    assert bounds[-1, 1] == len(data["actions"]) and (bounds[:, 1] - bounds[:, 0] > 11).all()
+    bounds = data.episode_bounds
+    assert data.observations.dtype == np.float32 and data.observations.shape[1] == 25
+    assert data.actions.shape == (data.observations.shape[0], 4)
+    assert bounds[-1, 1] == len(data.actions) and (bounds[:, 1] - bounds[:, 0] > 11).all()
     assert meta["episodes_kept"] + meta["episodes_dropped"] == 6
-    other = collect("blocks", episodes=6, seed=4, out_dir=tmp_path / "a", progress=False)
+    other = dataset_artifact("blocks", a, 6, 4, progress=False)
     assert other != p1
-    assert json.loads((p1 / "metadata.json").read_text())["steps"] == len(data["actions"])
+    assert json.loads((p1 / "metadata.json").read_text())["steps"] == len(data.actions)
 
 
 def test_hook_dataset_layout(tmp_path: Path) -> None:
-    p = collect("hook", episodes=2, seed=0, out_dir=tmp_path, progress=False)
-    data = load(p)
-    assert data["observations"].shape[1] == 43
+    p = dataset_artifact("hook", ArtifactStore(tmp_path), 2, 0, progress=False)
+    data = read_dataset(p)
+    assert data.observations.shape[1] == 43
     np.testing.assert_allclose(
-        data["observations"][:, 40:43],
-        np.tile([1.65, 0.75, 0.42], (len(data["observations"]), 1)),
+        data.observations[:, 40:43],
+        np.tile([1.65, 0.75, 0.42], (len(data.observations), 1)),
         atol=1e-6,
     )
 
@@ -122,7 +126,7 @@ def test_dataset_key_rejects_unknown_family() -> None:
 def test_cli_parses(tmp_path: Path) -> None:
     import argparse
 
-    from benchmark.tasks.reskill.cli import add_dataset_command
+    from benchmark.datasets.cli import add_dataset_command
 
     parser = argparse.ArgumentParser()
     add_dataset_command(parser.add_subparsers())

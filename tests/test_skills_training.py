@@ -11,14 +11,10 @@ import torch
 
 from algorithms.skills.config import resolve_skill_config
 from algorithms.skills.model import SkillModel
+from algorithms.skills.segments import SegmentData
 from benchmark.artifacts import ArtifactStore
-from benchmark.skills import (
-    SegmentData,
-    build_skills,
-    read_curves,
-    synthetic_dataset,
-    write_synthetic_dataset,
-)
+from benchmark.datasets.synthetic import synthetic_dataset, write_synthetic_dataset
+from benchmark.skills import build_skills, open_segments, read_curves
 
 # Every window each epoch: the fit needs a few hundred iterations, which one window per episode
 # of 300 episodes would take ~150 epochs (and as many validation passes) to reach.
@@ -35,7 +31,7 @@ def fitted(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
 
 def test_vae_fits_held_out_segments(fitted: tuple[Path, Path]) -> None:
     dataset, path = fitted
-    data = SegmentData(dataset)
+    data = open_segments(dataset)
     _, val_eps = data.split(0.1, 0)
     _, actions = data.gather(data.segment_starts(val_eps, 10), 10)
     variance = float(np.var(actions))
@@ -55,7 +51,7 @@ def test_prior_nll_falls(fitted: tuple[Path, Path]) -> None:
 def test_model_roundtrip_and_interface(fitted: tuple[Path, Path], tmp_path: Path) -> None:
     dataset, path = fitted
     model = SkillModel.load(path)
-    data = SegmentData(dataset)
+    data = open_segments(dataset)
     states, actions = data.gather(np.arange(5), 10)
     with torch.no_grad():
         mean, _ = model.encode(states, actions)
@@ -73,11 +69,16 @@ def test_model_roundtrip_and_interface(fitted: tuple[Path, Path], tmp_path: Path
     assert float(np.abs(recon.numpy() - actions).mean()) < 0.2
 
 
+def _bounds_only(bounds: list[list[int]]) -> SegmentData:
+    """Segments of episodes with the given bounds (one-entry steps)."""
+    steps = np.zeros((bounds[-1][1], 1), np.float32)
+    return SegmentData(steps, steps, np.array(bounds))
+
+
 def test_one_random_window_per_episode() -> None:
     """The papers' epoch: each training episode gives one window, drawn uniformly from its
     windows, reproducibly from the seed; episodes shorter than H give none."""
-    data = SegmentData.__new__(SegmentData)
-    data.bounds = np.array([[0, 12], [12, 15], [15, 40], [40, 50]])
+    data = _bounds_only([[0, 12], [12, 15], [15, 40], [40, 50]])
     episodes = np.array([0, 1, 2, 3])
 
     def draw(seed: int) -> np.ndarray:
@@ -164,8 +165,7 @@ def test_skill_key_leaves_out_later_fields_at_their_default(tmp_path: Path) -> N
 def test_reskill_crop_never_starts_in_the_last_two_windows() -> None:
     """ReSkill's crop draws a start from randint(0, len - H - 1): the windows starting at
     len - H - 1 and len - H are never trained on; `crop_excluded_windows: 2` does the same."""
-    data = SegmentData.__new__(SegmentData)
-    data.bounds = np.array([[0, 15], [15, 40], [40, 51]])
+    data = _bounds_only([[0, 15], [15, 40], [40, 51]])
     episodes = np.array([0, 1, 2])
     draws = np.stack(
         [
@@ -181,17 +181,17 @@ def test_reskill_crop_never_starts_in_the_last_two_windows() -> None:
 def test_reskill_epoch_draws_episodes_with_replacement(tmp_path: Path) -> None:
     """ReSkill's dataset item ignores its index and draws a random episode: an epoch repeats
     some episodes and skips others; the default gives each training episode once."""
-    from benchmark.skills import _epoch_windows
+    from algorithms.skills.training import epoch_windows
 
     write_synthetic_dataset(tmp_path / "data", episodes=200)
-    data = SegmentData(tmp_path / "data")
+    data = open_segments(tmp_path / "data")
     train = np.arange(data.episodes)
     starts = data.segment_starts(train, 10)
     episode_of = np.searchsorted(data.bounds[:, 0], np.arange(len(data.observations)), "right") - 1
 
     def episodes_drawn(**overrides: object) -> np.ndarray:
         config = resolve_skill_config("reskill", overrides)
-        windows = _epoch_windows(data, train, starts, config, np.random.default_rng(0))
+        windows = epoch_windows(data, train, starts, config, np.random.default_rng(0))
         return episode_of[windows]
 
     once = episodes_drawn(episode_draw="each_once")

@@ -86,7 +86,7 @@ class SkillConfig(AlgorithmConfig):
     """The BatchNorm statistics the saved model uses: the running averages training leaves
     (momentum 0.1; SPiRL and ReSkill), or recomputed after training as the plain average over
     `batch_norm_recompute_batches` training minibatches of the final weights (ours; see
-    `benchmark.skills.recompute_batch_norm_statistics` for the measured reason)."""
+    `algorithms.skills.training.recompute_batch_norm_statistics` for the measured reason)."""
     batch_norm_recompute_batches: PositiveInt = 200
     """Training minibatches averaged when `batch_norm_stats: recomputed` (ours)."""
     activation: Literal["leaky_relu", "relu"] = "leaky_relu"

@@ -1,34 +1,29 @@
-"""Demonstration datasets of ReSkill's scripted controllers (`data/collect_demos.py`), as artifacts.
+"""ReSkill's demonstration data (`data/collect_demos.py`): the "blocks" and "hook" data families.
 
 Per episode `i` of a dataset with seed `s`, a generator seeded by `SeedSequence(s, spawn_key=(i,))`
 draws the env's reset seed, the controller (blocks: pick-and-place or push, at random; hook: the
-hook
-controller) and the Perlin noise. Each step stores the observation (observation + goal, float32)
-and the
-action (controller output + noise, unclipped, as the original stores it); the episode stops when the
-controller reports success or at the horizon; episodes of 11 steps or fewer are dropped
-(sub-sequence
-length 10). The result depends on (family, episodes, seed, noise) only, not on the number of
-workers:
-same arguments, byte-identical files.
+hook controller) and the Perlin noise. Each step stores the observation (observation + goal,
+float32) and the action (controller output + noise, unclipped, as the original stores it); the
+episode stops when the controller reports success or at the horizon; episodes of 11 steps or fewer
+are dropped (sub-sequence length 10). The result depends on (family, episodes, seed, noise) only,
+not on the number of workers: same arguments, byte-identical files (`benchmark.datasets.format`;
+`episode_info.npy`'s controller index counts in `FAMILY_CONTROLLERS[family]`).
 
-Files: `observations.npy` (steps × obs_dim float32), `actions.npy` (steps × 4 float32),
-`episode_bounds.npy` (kept episodes × 2 int64, [start, end) rows into the step arrays),
-`episode_info.npy` (kept episodes × 3 int64: episode index, controller index, controller success),
-`metadata.json`.
+Importing this module registers both families (`benchmark.datasets.families`); the dataset
+artifact stage (`benchmark.datasets.artifact`) collects them.
 """
 
 from __future__ import annotations
 
-import json
+import functools
 import multiprocessing as mp
 from collections.abc import Iterator
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from benchmark.datasets.families import DataFamily, register_data_family
+from benchmark.datasets.format import Demonstrations, Episode, describe_files
 from benchmark.tasks.reskill import controllers as ctl
 from benchmark.tasks.reskill.tasks import DATA_TASKS, TASK_CLASSES, VERSION
 
@@ -38,15 +33,7 @@ DEFAULT_EPISODES = 40_000
 SUBSEQ_LEN = 10
 """Episodes of SUBSEQ_LEN + 1 steps or fewer are dropped."""
 FAMILIES = tuple(DATA_TASKS)
-
-
-@dataclass
-class Episode:
-    index: int
-    controller: int
-    success: bool
-    observations: np.ndarray
-    actions: np.ndarray
+ACTION_DIM = 4
 
 
 def episode_rng(seed: int, index: int) -> np.random.Generator:
@@ -61,10 +48,10 @@ def run_episode(env: Any, family: str, seed: int, index: int, noise: bool = True
     which = int(rng.integers(len(names)))
     controller = ctl.CONTROLLERS[names[which]]
     horizon = env.horizon
-    added = ctl.action_noise(rng, horizon) if noise else np.zeros((horizon, 4))
+    added = ctl.action_noise(rng, horizon) if noise else np.zeros((horizon, ACTION_DIM))
     obs, _ = env.reset(seed=env_seed)
     observations = np.empty((horizon, obs.shape[0]), dtype=np.float32)
-    actions = np.empty((horizon, 4), dtype=np.float32)
+    actions = np.empty((horizon, ACTION_DIM), dtype=np.float32)
     success = False
     n = 0
     for t in range(horizon):
@@ -150,79 +137,47 @@ def generate(
     return [ep for ep in results if len(ep.actions) > SUBSEQ_LEN + 1]
 
 
-def write_dataset(folder: Path, key: dict[str, Any], kept: list[Episode]) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
-    lengths = np.array([len(ep.actions) for ep in kept], dtype=np.int64)
-    ends = np.cumsum(lengths)
-    bounds = np.stack([ends - lengths, ends], axis=1) if len(kept) else np.zeros((0, 2), np.int64)
-    obs_dim = TASK_CLASSES[key["task"]].obs_dim
-    obs = (
-        np.concatenate([ep.observations for ep in kept])
-        if kept
-        else np.zeros((0, obs_dim), np.float32)
-    )
-    act = np.concatenate([ep.actions for ep in kept]) if kept else np.zeros((0, 4), np.float32)
-    info = np.array(
-        [[ep.index, ep.controller, int(ep.success)] for ep in kept], dtype=np.int64
-    ).reshape(-1, 3)
-    np.save(folder / "observations.npy", np.ascontiguousarray(obs, dtype=np.float32))
-    np.save(folder / "actions.npy", np.ascontiguousarray(act, dtype=np.float32))
-    np.save(folder / "episode_bounds.npy", bounds.astype(np.int64))
-    np.save(folder / "episode_info.npy", info)
+def collect_demonstrations(
+    family: str, episodes: int, seed: int, *, noise: bool, workers: int, progress: bool
+) -> Demonstrations:
+    """The family's kept episodes and their metadata (beside the dataset key, which the dataset
+    stage adds): counts, per-controller successes, what the files hold."""
+    kept = generate(family, episodes, seed, workers, noise, progress)
+    controllers = ctl.FAMILY_CONTROLLERS[family]
     by_controller = {
         name: {
-            "episodes": int((info[:, 1] == i).sum()),
-            "successes": int(((info[:, 1] == i) & (info[:, 2] == 1)).sum()),
+            "episodes": sum(ep.controller == i for ep in kept),
+            "successes": sum(ep.controller == i and ep.success for ep in kept),
         }
-        for i, name in enumerate(key["controllers"])
+        for i, name in enumerate(controllers)
     }
+    obs_dim = TASK_CLASSES[DATA_TASKS[family]].obs_dim
     meta = {
-        **key,
         "episodes_kept": len(kept),
-        "episodes_dropped": key["episodes"] - len(kept),
-        "steps": int(lengths.sum()),
+        "episodes_dropped": episodes - len(kept),
+        "steps": sum(len(ep.actions) for ep in kept),
         "obs_dim": int(obs_dim),
-        "action_dim": 4,
+        "action_dim": ACTION_DIM,
         "by_controller": by_controller,
-        "files": {
-            "observations.npy": "float32 (steps, obs_dim): observation + goal before each action",
-            "actions.npy": "float32 (steps, 4): controller action + noise, unclipped",
-            "episode_bounds.npy": "int64 (episodes, 2): [start, end) step rows per kept episode",
-            "episode_info.npy": "int64 (episodes, 3): episode index, controller index, success",
-        },
+        "files": describe_files(
+            observations="observation + goal before each action",
+            actions="controller action + noise, unclipped",
+            act_dim=ACTION_DIM,
+        ),
         "source": "ReSkill data/collect_demos.py and utils/controllers/*.py (krishanrana/reskill)",
     }
-    (folder / "metadata.json").write_text(json.dumps(meta, sort_keys=True, indent=2) + "\n")
+    return Demonstrations(kept, obs_dim, ACTION_DIM, meta)
 
 
-def collect(
-    family: str,
-    episodes: int = DEFAULT_EPISODES,
-    seed: int = 0,
-    workers: int = 1,
-    out_dir: Path | str = "artifacts",
-    noise: bool = True,
-    progress: bool = True,
-) -> Path:
-    """Build (or find) the dataset artifact under `out_dir` (an artifact store root); return its
-    folder."""
-    from benchmark.artifacts import ArtifactStore
-
-    key = dataset_key(family, episodes, seed, noise)
-
-    def build(tmp: Path) -> None:
-        kept = generate(family, episodes, seed, workers, noise, progress)
-        write_dataset(tmp, key, kept)
-
-    return ArtifactStore(Path(out_dir)).get_or_build("datasets", key, build)
-
-
-def load(folder: Path | str) -> dict[str, Any]:
-    """A dataset's arrays and metadata."""
-    folder = Path(folder)
-    out: dict[str, Any] = {
-        name: np.load(folder / f"{name}.npy")
-        for name in ("observations", "actions", "episode_bounds", "episode_info")
-    }
-    out["metadata"] = json.loads((folder / "metadata.json").read_text())
-    return out
+for _family in FAMILIES:
+    register_data_family(
+        DataFamily(
+            name=_family,
+            collect=functools.partial(collect_demonstrations, _family),
+            dataset_key=functools.partial(dataset_key, _family),
+            default_episodes=DEFAULT_EPISODES,
+            default_episodes_note="as ReSkill",
+            source="ReSkill",
+            collector="ReSkill's scripted controllers with Perlin action noise",
+        )
+    )

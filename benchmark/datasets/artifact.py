@@ -1,0 +1,63 @@
+"""The dataset stage of the pipeline: (data family, episodes, seed, noise) -> dataset artifact.
+
+    folder = dataset_artifact("blocks", ArtifactStore("artifacts"), episodes=40_000)
+
+The artifact lives in `root/datasets/<hash>/`, the hash of the family's `dataset_key`; it is
+collected once under the store's file lock and written in the layout of
+`benchmark.datasets.format`, with the key at the top of its metadata.json.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from benchmark.artifacts import ArtifactStore
+from benchmark.datasets.families import get_data_family
+from benchmark.datasets.format import write_dataset
+
+DATASETS_KIND = "datasets"
+"""The artifact-store folder of the datasets."""
+
+
+def dataset_key(family: str, episodes: int, seed: int, noise: bool = True) -> dict[str, Any]:
+    """The content address of a family's dataset (`DataFamily.dataset_key`)."""
+    return get_data_family(family).dataset_key(episodes, seed, noise)
+
+
+def dataset_path(store: ArtifactStore, family: str, episodes: int, seed: int) -> Path:
+    """Where the (noisy) dataset of (family, episodes, seed) lies in `store`, built or not."""
+    return store.path(DATASETS_KIND, dataset_key(family, episodes, seed))
+
+
+def dataset_artifact(
+    family: str,
+    store: ArtifactStore,
+    episodes: int | None = None,
+    seed: int = 0,
+    *,
+    workers: int = 1,
+    noise: bool = True,
+    progress: bool = True,
+) -> Path:
+    """Build (or find) a family's dataset artifact; return its folder.
+
+    Args:
+        family: a registered data family.
+        store: the artifact store.
+        episodes: episodes to collect (default: the family's `default_episodes`).
+        seed: the collection's seed.
+        workers: processes for the collection (the result does not depend on it).
+        noise: whether the family's action noise is added.
+        progress: show a progress bar.
+    """
+    entry = get_data_family(family)
+    count = entry.default_episodes if episodes is None else episodes
+    key = entry.dataset_key(count, seed, noise)
+
+    def build(tmp: Path) -> None:
+        data = entry.collect(count, seed, noise=noise, workers=workers, progress=progress)
+        write_dataset(tmp, dataclasses.replace(data, metadata={**key, **data.metadata}))
+
+    return store.get_or_build(DATASETS_KIND, key, build)

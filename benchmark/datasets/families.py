@@ -1,0 +1,90 @@
+"""The data-family registry: where a skill method's demonstrations come from.
+
+A data family (ReSkill's "blocks" and "hook") collects demonstration episodes for the tasks whose
+`TaskSpec.data_family` names it. `get_data_family("blocks")` returns its `DataFamily`. Built-in
+families register on first use; other packages register theirs through the entry-point group
+`skillbench.data_families` (the entry point names a module whose import calls
+`register_data_family`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from benchmark.datasets.format import Demonstrations
+from benchmark.registry import Registry, import_module
+
+ENTRY_POINT_GROUP = "skillbench.data_families"
+
+
+class CollectDemonstrations(Protocol):
+    """Run a family's collection: the kept episodes of `episodes` tries with seed `seed`. The
+    result depends on (episodes, seed, noise) only, not on `workers` or `progress`."""
+
+    def __call__(
+        self, episodes: int, seed: int, *, noise: bool, workers: int, progress: bool
+    ) -> Demonstrations: ...
+
+
+class DatasetKey(Protocol):
+    """Everything that determines a family's dataset of (episodes, seed, noise): its content
+    address. It names the family, its collector's version and every setting the data depends on."""
+
+    def __call__(self, episodes: int, seed: int, noise: bool) -> dict[str, Any]: ...
+
+
+@dataclass(frozen=True)
+class DataFamily:
+    """One demonstration-data family."""
+
+    name: str
+    """Registry name, as tasks give it in `TaskSpec.data_family`, e.g. "blocks"."""
+    collect: CollectDemonstrations
+    """Collects the episodes (see `CollectDemonstrations`)."""
+    dataset_key: DatasetKey
+    """The dataset's content address (see `DatasetKey`)."""
+    default_episodes: int
+    """Episodes `benchmark dataset` collects without `--episodes`."""
+    default_episodes_note: str
+    """Where the default comes from, for `--help` (e.g. "as ReSkill")."""
+    source: str
+    """Whose demonstrations these are, for `--help` (e.g. "ReSkill")."""
+    collector: str
+    """How an episode is made: the controllers, the noise and the env they act in, for `--help`
+    (e.g. "ReSkill's scripted controllers with Perlin action noise")."""
+
+
+DATA_FAMILIES: Registry[DataFamily] = Registry("data family", ENTRY_POINT_GROUP)
+
+# Modules that register the built-in data families when imported.
+_BUILTIN_MODULES = ("benchmark.tasks.reskill.collect",)
+_builtins_loaded = False
+
+
+def _load_builtins() -> None:
+    global _builtins_loaded
+    if not _builtins_loaded:
+        for module in _BUILTIN_MODULES:
+            import_module(module)
+        _builtins_loaded = True  # only once all imported: a failed import is retried, not hidden
+
+
+def register_data_family(family: DataFamily) -> DataFamily:
+    """Add a data family to the registry (call at import time of the module defining it)."""
+    return DATA_FAMILIES.add(family.name, family)
+
+
+def get_data_family(name: str) -> DataFamily:
+    _load_builtins()
+    return DATA_FAMILIES.get(name)
+
+
+def data_family_names() -> list[str]:
+    _load_builtins()
+    return DATA_FAMILIES.names()
+
+
+def spoken_list(names: list[str]) -> str:
+    """`["a", "b", "c"]` as "a, b or c" (for help texts)."""
+    return " or ".join([", ".join(names[:-1]), names[-1]]) if len(names) > 1 else "".join(names)
