@@ -9,8 +9,9 @@ same inputs on the same machine (and thread count) give the same weights. With a
 (weights, optimisers, LR schedules, RNG state, curves) is saved every few epochs, and a training
 that was killed resumes from it and ends with the same weights as an uninterrupted one.
 
-The steps, as separate functions: `split_segments`, `setup_training`, `resume`, `train_epoch`,
-`save_checkpoint`, `evaluate`, `recompute_batch_norm_statistics`; `train_skills` runs them.
+The steps, as separate functions: `split_segments`, `setup_training`, `resume`, `train_epoch`
+(`train_batch` per minibatch), `save_checkpoint`, `evaluate`, `recompute_batch_norm_statistics`;
+`train_skills` runs them.
 """
 
 from __future__ import annotations
@@ -224,6 +225,40 @@ def epoch_windows(
     return rng.permutation(windows)
 
 
+def train_batch(training: SkillTraining, starts: np.ndarray, index: int) -> list[float]:
+    """One minibatch step of the VAE and the prior (one backward: their parameters are
+    disjoint), then the LR schedules.
+
+    Args:
+        training: the state, advanced in place.
+        starts: the minibatch's window starts.
+        index: the minibatch's index in its epoch (ReSkill's prior LR clock).
+
+    Returns:
+        The minibatch's VAE loss, reconstruction MSE, KL and prior NLL.
+    """
+    t, config, model = training, training.config, training.model
+    s, a = to_tensors(*t.data.gather(starts, config.horizon), model)
+    vae_loss, z = model.vae.loss(s, a, t.generator)
+    prior_nll = model.prior.nll(z.detach(), s[:, 0])
+    t.opt_vae.zero_grad(set_to_none=True)
+    t.opt_prior.zero_grad(set_to_none=True)
+    (vae_loss.total + prior_nll).backward()
+    t.opt_vae.step()
+    t.opt_prior.step()
+    t.vae_schedule.step()
+    t.iteration += 1
+    clock = t.iteration if config.prior_lr_decay_clock == "iterations" else index
+    if clock % config.prior_lr_decay_every == 0:
+        t.prior_schedule.step()
+    return [
+        float(vae_loss.total.detach()),
+        float(vae_loss.mse.detach()),
+        float(vae_loss.kl.detach()),
+        float(prior_nll.detach()),
+    ]
+
+
 def train_epoch(
     training: SkillTraining, on_batch: Callable[[], None] = lambda: None
 ) -> dict[str, Any]:
@@ -234,9 +269,8 @@ def train_epoch(
         training: the state, advanced in place.
         on_batch: called after each minibatch (a progress bar).
     """
-    t, config, data = training, training.config, training.data
-    split, model = t.split, t.model
-    model.train()
+    t, config, data, split = training, training.config, training.data, training.split
+    t.model.train()
     rng = np.random.default_rng(np.random.SeedSequence(config.seed, spawn_key=(1, t.epoch)))
     order = np.concatenate(
         [
@@ -246,28 +280,9 @@ def train_epoch(
     )
     sums = np.zeros(4)
     for b in range(t.n_batches):
-        starts = order[b * t.batch : (b + 1) * t.batch]
-        s, a = to_tensors(*data.gather(starts, config.horizon), model)
-        vae_loss, z = model.vae.loss(s, a, t.generator)
-        prior_nll = model.prior.nll(z.detach(), s[:, 0])
-        t.opt_vae.zero_grad(set_to_none=True)
-        t.opt_prior.zero_grad(set_to_none=True)
-        (vae_loss.total + prior_nll).backward()  # disjoint parameters: one backward
-        t.opt_vae.step()
-        t.opt_prior.step()
-        t.vae_schedule.step()
-        t.iteration += 1
-        clock = t.iteration if config.prior_lr_decay_clock == "iterations" else b
-        if clock % config.prior_lr_decay_every == 0:
-            t.prior_schedule.step()
-        sums += [
-            float(vae_loss.total.detach()),
-            float(vae_loss.mse.detach()),
-            float(vae_loss.kl.detach()),
-            float(prior_nll.detach()),
-        ]
+        sums += train_batch(t, order[b * t.batch : (b + 1) * t.batch], b)
         on_batch()
-    val = evaluate(model, data, split.val_starts, config.seed + 1)
+    val = evaluate(t.model, data, split.val_starts, config.seed + 1)
     t.epoch += 1
     train = sums / max(t.n_batches, 1)
     row = {

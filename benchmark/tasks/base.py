@@ -81,7 +81,8 @@ class TaskSpec:
     """Normalisation; None where nothing honest is known (reports then show raw returns)."""
     description: str = ""
     data_family: str | None = None
-    """The demonstration-data family whose skills this task uses (skill methods), if any."""
+    """The demonstration-data family whose skills this task uses (skill methods), if any: a name in
+    `benchmark.datasets.families`."""
     references: tuple[Reference, ...] = field(default_factory=tuple)
     version: str = "1"
     """Bumped whenever the task's dynamics, reward or observation change (enters the run hash)."""
