@@ -4,11 +4,10 @@ noise.
     python scripts/measure_controllers.py [--episodes 200] [--seed 0]
 
 "Solved" is reported two ways: the controller's own success test fired before the horizon (what
-ends a
-data-collection episode), and the task's success condition (`info["success"]`) held at some step.
-Episode i uses the same per-episode seeding as the dataset collector (`collect.episode_rng(seed,
-i)`); the blocks-family row runs the collector's own episodes (`collect.run_episode`), whose
-controller is drawn per episode.
+ends a data-collection episode), and the task's success condition (`info["success"]`) held at some
+step. Episode i uses the same per-episode seeding as the dataset collector
+(`benchmark.datasets.collection.episode_rng(seed, i)`); the blocks-family row runs the collector's
+own episodes (`collect.run_episode`), whose controller is drawn per episode.
 """
 
 from __future__ import annotations
@@ -18,8 +17,9 @@ import json
 
 import numpy as np
 
+from benchmark.datasets.collection import episode_rng
 from benchmark.tasks.reskill import controllers as ctl
-from benchmark.tasks.reskill.collect import episode_rng, run_episode
+from benchmark.tasks.reskill.collect import run_episode
 from benchmark.tasks.reskill.envs import HookEnv, PlaceMultiGoalEnv
 
 

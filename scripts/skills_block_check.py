@@ -43,6 +43,7 @@ from algorithms.skills.config import preset_names, resolve_skill_config
 from algorithms.skills.model import SkillModel
 from benchmark.artifacts import ArtifactStore
 from benchmark.datasets.artifact import dataset_artifact
+from benchmark.datasets.collection import episode_rng
 from benchmark.datasets.format import read_dataset
 from benchmark.skills import read_curves, skill_artifact
 from benchmark.skills_cli import parse_overrides
@@ -156,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
         if not ok:
             continue
         states, actions = demos.observations[start:end], demos.actions[start:end]
-        env_seed = int(reskill_collect.episode_rng(args.demo_seed, int(index)).integers(2**31 - 1))
+        env_seed = int(episode_rng(args.demo_seed, int(index)).integers(2**31 - 1))
         obs0, _ = env.reset(seed=env_seed)
         if not np.allclose(obs0, states[0], atol=1e-5):
             raise RuntimeError(f"demo {index}: the reset does not reproduce its start state")

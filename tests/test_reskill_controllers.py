@@ -14,9 +14,10 @@ pytest.importorskip("gymnasium_robotics")
 
 from benchmark.artifacts import ArtifactStore
 from benchmark.datasets.artifact import dataset_artifact
+from benchmark.datasets.collection import episode_rng
 from benchmark.datasets.format import read_dataset
 from benchmark.tasks.reskill import controllers as ctl
-from benchmark.tasks.reskill.collect import dataset_key, episode_rng
+from benchmark.tasks.reskill.collect import dataset_key
 from benchmark.tasks.reskill.envs import HookEnv, PlaceMultiGoalEnv
 
 

@@ -16,12 +16,11 @@ artifact stage (`benchmark.datasets.artifact`) collects them.
 from __future__ import annotations
 
 import functools
-import multiprocessing as mp
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 
+from benchmark.datasets.collection import episode_rng, run_in_chunks
 from benchmark.datasets.families import DataFamily, register_data_family
 from benchmark.datasets.format import Demonstrations, Episode, describe_files
 from benchmark.tasks.reskill import controllers as ctl
@@ -34,10 +33,6 @@ SUBSEQ_LEN = 10
 """Episodes of SUBSEQ_LEN + 1 steps or fewer are dropped."""
 FAMILIES = tuple(DATA_TASKS)
 ACTION_DIM = 4
-
-
-def episode_rng(seed: int, index: int) -> np.random.Generator:
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index,)))
 
 
 def run_episode(env: Any, family: str, seed: int, index: int, noise: bool = True) -> Episode:
@@ -70,11 +65,6 @@ def _run_chunk(args: tuple[str, int, list[int], bool]) -> list[Episode]:
     family, seed, indices, noise = args
     env = TASK_CLASSES[DATA_TASKS[family]]()
     return [run_episode(env, family, seed, i, noise) for i in indices]
-
-
-def _chunks(episodes: int, size: int) -> Iterator[list[int]]:
-    for start in range(0, episodes, size):
-        yield list(range(start, min(start + size, episodes)))
 
 
 def dataset_key(family: str, episodes: int, seed: int, noise: bool = True) -> dict[str, Any]:
@@ -115,25 +105,14 @@ def generate(
     progress: bool = True,
 ) -> list[Episode]:
     """All kept episodes, in episode order."""
-    chunk = max(1, min(50, episodes // max(1, 4 * workers) or 1))
-    jobs = [(family, seed, idx, noise) for idx in _chunks(episodes, chunk)]
-    from tqdm import tqdm
-
-    bar = tqdm(total=episodes, desc=f"reskill {family} demos", unit="ep", disable=not progress)
-    results: list[Episode] = []
-    try:
-        if workers <= 1:
-            for job in jobs:
-                part = _run_chunk(job)
-                results.extend(part)
-                bar.update(len(part))
-        else:
-            with mp.get_context("spawn").Pool(workers) as pool:
-                for part in pool.imap(_run_chunk, jobs):
-                    results.extend(part)
-                    bar.update(len(part))
-    finally:
-        bar.close()
+    results = run_in_chunks(
+        _run_chunk,
+        lambda indices: (family, seed, indices, noise),
+        episodes,
+        workers,
+        f"reskill {family} demos",
+        progress,
+    )
     return [ep for ep in results if len(ep.actions) > SUBSEQ_LEN + 1]
 
 

@@ -1,0 +1,66 @@
+"""What every data family's collector shares: per-episode seeding and running episodes in chunks,
+in one process or a pool, with the results in episode order whatever the number of workers."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from collections.abc import Callable, Iterator
+from typing import Any, TypeVar
+
+import numpy as np
+
+T = TypeVar("T")
+
+
+def episode_rng(seed: int, index: int) -> np.random.Generator:
+    """The generator of episode `index` of a collection with seed `seed` (independent streams)."""
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index,)))
+
+
+def chunks(episodes: int, size: int) -> Iterator[list[int]]:
+    """Episode indices 0..episodes-1 in consecutive lists of at most `size`."""
+    for start in range(0, episodes, size):
+        yield list(range(start, min(start + size, episodes)))
+
+
+def run_in_chunks(
+    run_chunk: Callable[[Any], list[T]],
+    job_args: Callable[[list[int]], Any],
+    episodes: int,
+    workers: int,
+    desc: str,
+    progress: bool,
+) -> list[T]:
+    """Run `episodes` episodes as chunked jobs and return their results in episode order.
+
+    Args:
+        run_chunk: a picklable function from one job's arguments to its episodes' results.
+        job_args: the arguments of the job that runs the given episode indices.
+        episodes: how many episodes.
+        workers: processes (1: in this process; more: a spawned pool).
+        desc: the progress bar's label.
+        progress: whether to show the bar.
+
+    Returns:
+        Every job's results, concatenated in episode order.
+    """
+    size = max(1, min(50, episodes // max(1, 4 * workers) or 1))
+    jobs = [job_args(indices) for indices in chunks(episodes, size)]
+    from tqdm import tqdm
+
+    bar = tqdm(total=episodes, desc=desc, unit="ep", disable=not progress)
+    results: list[T] = []
+    try:
+        if workers <= 1:
+            for job in jobs:
+                part = run_chunk(job)
+                results.extend(part)
+                bar.update(len(part))
+        else:
+            with mp.get_context("spawn").Pool(workers) as pool:
+                for part in pool.imap(run_chunk, jobs):
+                    results.extend(part)
+                    bar.update(len(part))
+    finally:
+        bar.close()
+    return results
