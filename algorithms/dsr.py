@@ -13,7 +13,7 @@ have). The ranges k ∈ [−400, −200], c ∈ [0.2, 0.6] of its Fig. 9 come fr
 of the paper, not from the discussion: unconfirmed.
 
 **Our reconstruction** (each point is a choice the paper leaves open):
-1. The shared core of ReSkill (`algorithms.common.hierarchical`): the high level acts in the
+1. The shared core of ReSkill (`algorithms.hierarchical`): the high level acts in the
    flow prior's base space, z = prior.inverse(n, s); residual input (s, z, a_dec); the same
    networks, PPO settings and epoch size as ReSkill (the paper gives none of its own).
 2. TA-MDP transitions (s_t, z_t, R_t, s_{t+h}) with h = H, or fewer for a skill cut by the
@@ -82,15 +82,15 @@ from pydantic import Field
 from torch import nn
 
 from algorithms.base import PositiveFloat, PositiveInt, TrainContext
-from algorithms.common.hierarchical import (
+from algorithms.common.numpy_mlp import NumpyMLP
+from algorithms.common.ppo import GaussianPolicy, normalize
+from algorithms.common.rnd import RND, NumpyRND, refinement_weight
+from algorithms.hierarchical import (
     COST_HINTS,
     HierarchicalPPO,
     HierarchicalPPOConfig,
     WeightFn,
 )
-from algorithms.common.numpy_mlp import NumpyMLP
-from algorithms.common.ppo import GaussianPolicy, normalize
-from algorithms.common.rnd import RND, NumpyRND, refinement_weight
 from algorithms.registry import register_algorithm
 from algorithms.skills.vae import ClosedLoopDecoder
 

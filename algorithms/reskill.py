@@ -20,7 +20,7 @@ Facts from krishanrana/reskill (`reskill/train_reskill_agent.py`, `rl/agents/ppo
   per worker is 270,000 env steps in all, 9 epochs of 30,000). With `gate_workers: 1` the gate
   would open after 18,000 env steps, before the first epoch ends.
 
-The core (`algorithms.common.hierarchical`) does the acting and the rollout; GAE and the PPO
+The core (`algorithms.hierarchical`) does the acting and the rollout; GAE and the PPO
 updates are `algorithms.common.ppo`.
 """
 
@@ -34,13 +34,13 @@ import torch
 from pydantic import Field
 
 from algorithms.base import PositiveInt, TrainContext
-from algorithms.common.hierarchical import (
+from algorithms.common.ppo import ValueFunction, gae_over_episodes, normalize, value_update
+from algorithms.hierarchical import (
     COST_HINTS,
     HierarchicalPPO,
     HierarchicalPPOConfig,
     WeightFn,
 )
-from algorithms.common.ppo import ValueFunction, gae_over_episodes, normalize, value_update
 from algorithms.registry import register_algorithm
 
 

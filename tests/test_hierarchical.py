@@ -16,11 +16,11 @@ import torch
 from pydantic import ValidationError
 from torch import nn
 
-from algorithms.common.hierarchical import HierarchicalPPO
 from algorithms.common.numpy_mlp import NumpyMLP
 from algorithms.common.ppo import gae, gae_over_episodes
 from algorithms.common.rnd import RND, NumpyRND, refinement_weight
 from algorithms.dsr import DSR, DSRConfig
+from algorithms.hierarchical import HierarchicalPPO
 from algorithms.registry import get_algorithm
 from algorithms.reskill import ReSkillConfig, residual_gate
 from algorithms.skills.config import resolve_skill_config
@@ -518,8 +518,8 @@ def test_high_level_samples_carry_their_policy_log_density(name):
 
 
 def test_low_level_numpy_sampling_has_the_policy_density():
-    from algorithms.common.hierarchical import LowLevel
     from algorithms.common.ppo import GaussianPolicy
+    from algorithms.hierarchical import LowLevel
 
     torch.manual_seed(0)
     policy = GaussianPolicy(OBS_DIM + 4 + ACT_DIM, ACT_DIM, (8,), -0.5, (0.2, 1.0))
