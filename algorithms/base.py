@@ -34,6 +34,8 @@ from pydantic import BaseModel, ConfigDict, Field
 if TYPE_CHECKING:  # annotations only: importing the contract (and configs) needs no torch
     import torch
 
+    from algorithms.skills.model import SkillModel
+
 
 PositiveInt = Annotated[int, Field(gt=0)]
 """An int > 0 (config field type)."""
@@ -127,7 +129,7 @@ class Algorithm(ABC):
         action_space: gym.spaces.Box,
         seed: int,
         device: torch.device,
-        skills: Any | None = None,
+        skills: SkillModel | None = None,
     ) -> None:
         self.config = config
         self.observation_space = observation_space

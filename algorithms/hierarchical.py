@@ -42,6 +42,7 @@ from algorithms.common.ppo import (
     ppo_policy_update,
     value_update,
 )
+from algorithms.common.seeding import seed_streams, seeded_init
 from algorithms.skills.config import SkillSelection
 from algorithms.skills.model import SkillModel, frozen_closed_loop_model
 from algorithms.skills.priors import NumpyInverse
@@ -264,7 +265,7 @@ class HierarchicalPPO(Algorithm):
         action_space: gym.spaces.Box,
         seed: int,
         device: torch.device,
-        skills: Any | None = None,
+        skills: SkillModel | None = None,
     ) -> None:
         super().__init__(config, observation_space, action_space, seed, device, skills)
         assert isinstance(config, HierarchicalPPOConfig)
@@ -279,20 +280,19 @@ class HierarchicalPPO(Algorithm):
             np.asarray(action_space.high, dtype=np.float32),
         )
 
-        # Independent streams from the seed: initial weights, torch noise (policy samples),
-        # numpy (minibatch order). As in `algorithms.sac`.
-        init_seq, noise_seq, numpy_seq = np.random.SeedSequence(seed).spawn(3)
+        # The seed's streams (`algorithms.common.seeding`): initial weights, torch noise (policy
+        # samples), numpy (minibatch order).
+        streams = seed_streams(seed)
         self.modules: dict[str, nn.Module] = {}
         self.optimizers: dict[str, torch.optim.Optimizer] = {}
-        with torch.random.fork_rng(devices=[]):
-            torch.default_generator.manual_seed(int(init_seq.generate_state(1)[0]))
+        with seeded_init(streams.init):
             self.build_networks()
         for module in self.modules.values():
             module.to(device)
         self.make_optimizers()
         self.generator = torch.Generator(device=device)
-        self.generator.manual_seed(int(noise_seq.generate_state(1)[0]))
-        self.rng = np.random.default_rng(numpy_seq)
+        self.generator.manual_seed(streams.noise)
+        self.rng = np.random.default_rng(streams.numpy)
         self.rollout = SkillRollout()
         self.epochs_done = 0
         self.refresh_numpy_copies()

@@ -28,6 +28,7 @@ from algorithms.base import (
 )
 from algorithms.common.replay import ReplayBuffer
 from algorithms.common.sac_core import SACCore
+from algorithms.common.seeding import seed_streams, seeded_init
 from algorithms.registry import register_algorithm
 
 
@@ -93,13 +94,10 @@ class SAC(Algorithm):
         self.action_low = np.asarray(action_space.low, dtype=np.float32)
         self.action_high = np.asarray(action_space.high, dtype=np.float32)
 
-        # Three independent streams from the seed: initial weights, policy noise, numpy (random
-        # actions and minibatch indices). The weights are drawn inside `fork_rng`, so building a SAC
-        # neither depends on nor changes torch's global RNG; during training only the algorithm's
-        # own generators are used, and their states are in `state_dict`.
-        init_seq, noise_seq, numpy_seq = np.random.SeedSequence(seed).spawn(3)
-        with torch.random.fork_rng(devices=[]):
-            torch.default_generator.manual_seed(int(init_seq.generate_state(1)[0]))
+        # The seed's streams (`algorithms.common.seeding`): initial weights, policy noise, numpy
+        # (random actions and minibatch indices).
+        streams = seed_streams(seed)
+        with seeded_init(streams.init):
             self.core = SACCore(
                 obs_dim,
                 self.action_low,
@@ -115,9 +113,9 @@ class SAC(Algorithm):
                 target_entropy=config.target_entropy,
                 log_std_bounds=config.log_std_bounds,
                 device=device,
-                seed=int(noise_seq.generate_state(1)[0]),
+                seed=streams.noise,
             )
-        self.rng = np.random.default_rng(numpy_seq)
+        self.rng = np.random.default_rng(streams.numpy)
         self.replay = ReplayBuffer(obs_dim, self.action_low.size, config.buffer_size, rng=self.rng)
 
     def train(self, ctx: TrainContext) -> None:

@@ -64,6 +64,7 @@ from algorithms.common.networks import (
 )
 from algorithms.common.replay import Batch, ReplayBuffer
 from algorithms.common.sac_core import SACCore, _adam
+from algorithms.common.seeding import STREAMS, seed_streams, seeded_init
 from algorithms.registry import register_algorithm
 from algorithms.skills.config import SkillSelection
 from algorithms.skills.model import SkillModel, frozen_closed_loop_model
@@ -73,8 +74,8 @@ _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 
 _BATCH_NORM = (nn.BatchNorm1d, nn.BatchNorm2d, nn.BatchNorm3d)
 
-_EVAL_NOISE_STREAM = 3
-"""Spawn-key slot of the evaluation noise: training uses SeedSequence(seed).spawn(3), slots 0-2."""
+_EVAL_NOISE_STREAM = STREAMS
+"""Spawn-key slot of the evaluation noise: the training streams (`seed_streams`) are below it."""
 
 
 class SPiRLConfig(AlgorithmConfig):
@@ -266,7 +267,7 @@ class SPiRLCore(SACCore):
         device: torch.device,
         seed: int,
     ) -> None:
-        """Weights come from torch's global RNG (build inside `torch.random.fork_rng`)."""
+        """Weights come from torch's global RNG (build inside `seeded_init`)."""
         n_z = skills.latent_dim
         bound = np.full(n_z, config.z_scale, dtype=np.float32)
         super().__init__(
@@ -436,7 +437,7 @@ class SPiRL(Algorithm):
         action_space: gym.spaces.Box,
         seed: int,
         device: torch.device,
-        skills: Any | None = None,
+        skills: SkillModel | None = None,
     ) -> None:
         super().__init__(config, observation_space, action_space, seed, device, skills)
         assert isinstance(config, SPiRLConfig)
@@ -446,15 +447,12 @@ class SPiRL(Algorithm):
         self.action_low = np.asarray(action_space.low, dtype=np.float32)
         self.action_high = np.asarray(action_space.high, dtype=np.float32)
 
-        # Independent streams from the seed: initial weights, torch noise (policy and prior
-        # samples, KL samples), numpy (minibatch indices). See `algorithms.sac`.
-        init_seq, noise_seq, numpy_seq = np.random.SeedSequence(seed).spawn(3)
-        with torch.random.fork_rng(devices=[]):
-            torch.default_generator.manual_seed(int(init_seq.generate_state(1)[0]))
-            self.core = SPiRLCore(
-                obs_dim, self.skill_model, config, device, int(noise_seq.generate_state(1)[0])
-            )
-        self.rng = np.random.default_rng(numpy_seq)
+        # The seed's streams (`algorithms.common.seeding`): initial weights, torch noise (policy
+        # and prior samples, KL samples), numpy (minibatch indices).
+        streams = seed_streams(seed)
+        with seeded_init(streams.init):
+            self.core = SPiRLCore(obs_dim, self.skill_model, config, device, streams.noise)
+        self.rng = np.random.default_rng(streams.numpy)
         self.replay = ReplayBuffer(
             obs_dim, self.skill_model.latent_dim, config.buffer_size, rng=self.rng
         )

@@ -430,9 +430,9 @@ class SACCore:
         device: torch.device | str = "cpu",
         seed: int = 0,
     ) -> None:
-        """Build the networks on `device`. The initial weights come from torch's global RNG (seed it
-        before, or build inside `torch.random.fork_rng`); the policy noise from `self.generator`,
-        seeded with `seed`."""
+        """Build the networks on `device`. The initial weights come from torch's global RNG (seed
+        it before, or build inside `algorithms.common.seeding.seeded_init`); the policy noise from
+        `self.generator`, seeded with `seed`."""
         self.device = torch.device(device)
         self.gamma, self.tau, self.autotune = gamma, tau, autotune
         action_dim = int(np.prod(np.shape(action_low)))
