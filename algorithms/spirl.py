@@ -63,7 +63,7 @@ from algorithms.common.networks import (
     relu_inplace,
 )
 from algorithms.common.replay import Batch, ReplayBuffer
-from algorithms.common.sac_core import SACCore, _adam
+from algorithms.common.sac_core import SACCore, make_adam
 from algorithms.common.seeding import STREAMS, seed_streams, seeded_init
 from algorithms.registry import register_algorithm
 from algorithms.skills.config import SkillSelection
@@ -294,11 +294,13 @@ class SPiRLCore(SACCore):
         self.actor = PriorInitPolicy(
             skills, config.z_scale, config.log_std_bounds, config.init_policy_from_prior
         ).to(self.device)
-        self.actor_optimizer = _adam(list(self.actor.parameters()), config.policy_lr, self.device)
+        self.actor_optimizer = make_adam(
+            list(self.actor.parameters()), config.policy_lr, self.device
+        )
         # SPiRL's critics (LeakyReLU(0.2), Xavier-normal weights) replace the core's.
         self.critic = build_critic(obs_dim, n_z, config).to(self.device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.critic_optimizer = _adam(list(self.critic.parameters()), config.q_lr, self.device)
+        self.critic_optimizer = make_adam(list(self.critic.parameters()), config.q_lr, self.device)
         self._critic_params = list(self.critic.parameters())
         self._target_params = list(self.critic_target.parameters())
 

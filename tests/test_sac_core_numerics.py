@@ -22,7 +22,7 @@ from torch import nn
 
 from algorithms.common.networks import EnsembleLinear, QEnsemble
 from algorithms.common.replay import Batch
-from algorithms.common.sac_core import SACCore, _adam
+from algorithms.common.sac_core import SACCore, make_adam
 
 _LOG_2 = math.log(2.0)
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
@@ -244,7 +244,7 @@ def test_hand_written_critic_matches_autograd_through_the_modules(activation: st
         if activation == "leaky_relu":
             core.critic = QEnsemble(4, 2, (32, 48), 2, lambda: nn.LeakyReLU(0.2, inplace=True))
             core.critic_target = copy.deepcopy(core.critic).requires_grad_(False)
-            core.critic_optimizer = _adam(list(core.critic.parameters()), 1e-3, core.device)
+            core.critic_optimizer = make_adam(list(core.critic.parameters()), 1e-3, core.device)
             core._critic_params = list(core.critic.parameters())
             core._target_params = list(core.critic_target.parameters())
         cores.append(core)

@@ -63,7 +63,7 @@ from algorithms.common.networks import (
 from algorithms.common.replay import Batch
 
 
-def _adam(params: Sequence[torch.Tensor], lr: float, device: torch.device) -> torch.optim.Adam:
+def make_adam(params: Sequence[torch.Tensor], lr: float, device: torch.device) -> torch.optim.Adam:
     """Adam, with the fused kernel where torch has one for the device (CPU and CUDA)."""
     if device.type in ("cpu", "cuda"):
         return torch.optim.Adam(params, lr=lr, fused=True)
@@ -71,8 +71,8 @@ def _adam(params: Sequence[torch.Tensor], lr: float, device: torch.device) -> to
 
 
 class _AdamStep:
-    """`optimizer.step()` and `zero_grad(set_to_none=True)` of one of `_adam`'s fused Adams, without
-    torch.optim's per-step bookkeeping (~0.1 ms a step on CPU, as much as the kernel itself).
+    """`optimizer.step()` and `zero_grad(set_to_none=True)` of one of `make_adam`'s fused Adams,
+    without torch.optim's per-step bookkeeping (~0.1 ms a step on CPU, as much as the kernel).
 
     The step is what `torch.optim.Adam(fused=True).step()` runs: `step += 1` on the state's step
     tensors, then `torch._fused_adam_` with the group's hyper-parameters, read at each step (so a
@@ -447,9 +447,11 @@ class SACCore:
         self.alpha = self.log_alpha.detach().exp()
         """α as a detached tensor, refreshed after each α step (no sync to read it)."""
 
-        self.actor_optimizer = _adam(list(self.actor.parameters()), policy_lr, self.device)
-        self.critic_optimizer = _adam(list(self.critic.parameters()), q_lr, self.device)
-        self.alpha_optimizer = _adam([self.log_alpha], alpha_lr, self.device) if autotune else None
+        self.actor_optimizer = make_adam(list(self.actor.parameters()), policy_lr, self.device)
+        self.critic_optimizer = make_adam(list(self.critic.parameters()), q_lr, self.device)
+        self.alpha_optimizer = (
+            make_adam([self.log_alpha], alpha_lr, self.device) if autotune else None
+        )
 
         self.generator = torch.Generator(self.device).manual_seed(seed)
         """The policy noise, in training steps and in updates (its state is in `state_dict`)."""
