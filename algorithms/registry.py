@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
 from algorithms.base import Algorithm, AlgorithmConfig
-from benchmark.registry import Registry, import_module
+from algorithms.plugins import Registry
 
 A = TypeVar("A", bound=type[Algorithm])
 
@@ -111,19 +111,12 @@ class AlgorithmEntry:
         return self.config_class.model_validate(values)
 
 
-ALGORITHMS: Registry[AlgorithmEntry] = Registry("algorithm", "benchmark.algorithms")
-
-# Modules that register the built-in algorithms when imported.
-_BUILTIN_MODULES = ("algorithms.sac", "algorithms.spirl", "algorithms.reskill", "algorithms.dsr")
-_builtins_loaded = False
-
-
-def _load_builtins() -> None:
-    global _builtins_loaded
-    if not _builtins_loaded:
-        for module in _BUILTIN_MODULES:
-            import_module(module)
-        _builtins_loaded = True  # only once all imported: a failed import is retried, not hidden
+ALGORITHMS: Registry[AlgorithmEntry] = Registry(
+    "algorithm",
+    "benchmark.algorithms",
+    # Modules that register the built-in algorithms when imported.
+    builtin_modules=("algorithms.sac", "algorithms.spirl", "algorithms.reskill", "algorithms.dsr"),
+)
 
 
 def register_algorithm(
@@ -160,10 +153,8 @@ def register_algorithm(
 
 
 def get_algorithm(name: str) -> AlgorithmEntry:
-    _load_builtins()
     return ALGORITHMS.get(name)
 
 
 def algorithm_names() -> list[str]:
-    _load_builtins()
     return ALGORITHMS.names()

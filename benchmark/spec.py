@@ -41,8 +41,8 @@ from pydantic import (
     model_validator,
 )
 
+from algorithms.plugins import UnknownNameError
 from algorithms.registry import get_algorithm
-from benchmark.registry import UnknownNameError
 from benchmark.tasks import get_task
 
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from benchmark.registry import UnknownNameError
+from algorithms.plugins import UnknownNameError
 from benchmark.tasks import get_task, task_names
 from benchmark.tasks.gym_tasks import (
     PENDULUM_RANDOM_RETURN,

@@ -6,28 +6,21 @@ group `benchmark.tasks` (the entry point names a module whose import calls `regi
 
 from __future__ import annotations
 
-from benchmark.registry import Registry, import_module
+from algorithms.plugins import Registry
 from benchmark.tasks.base import Reference, Score, TaskSpec
 
 __all__ = ["TASKS", "Reference", "Score", "TaskSpec", "get_task", "register_task", "task_names"]
 
-TASKS: Registry[TaskSpec] = Registry("task", "benchmark.tasks")
-
-# Modules that register the built-in task families when imported.
-_BUILTIN_FAMILIES = (
-    "benchmark.tasks.gym_tasks",
-    "benchmark.tasks.metaworld_tasks",
-    "benchmark.tasks.reskill",
+TASKS: Registry[TaskSpec] = Registry(
+    "task",
+    "benchmark.tasks",
+    # Modules that register the built-in task families when imported.
+    builtin_modules=(
+        "benchmark.tasks.gym_tasks",
+        "benchmark.tasks.metaworld_tasks",
+        "benchmark.tasks.reskill",
+    ),
 )
-_builtins_loaded = False
-
-
-def _load_builtins() -> None:
-    global _builtins_loaded
-    if not _builtins_loaded:
-        for module in _BUILTIN_FAMILIES:
-            import_module(module)
-        _builtins_loaded = True  # only once all imported: a failed import is retried, not hidden
 
 
 def register_task(spec: TaskSpec) -> TaskSpec:
@@ -36,10 +29,8 @@ def register_task(spec: TaskSpec) -> TaskSpec:
 
 
 def get_task(name: str) -> TaskSpec:
-    _load_builtins()
     return TASKS.get(name)
 
 
 def task_names() -> list[str]:
-    _load_builtins()
     return TASKS.names()

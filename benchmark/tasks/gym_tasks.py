@@ -5,7 +5,7 @@ Any id in gymnasium's registry resolves (`get_task("gym/Reacher-v5")`): the hori
 truncation), and there is no normalisation. Ids without a time limit, with non-Box observation or
 action spaces, that cannot be built here, or whose `reset(seed)` is not deterministic are refused
 with `UnsupportedEnvError` saying why; ids gymnasium does not know raise
-`benchmark.registry.UnknownNameError` with suggestions from gymnasium's registry.
+`algorithms.plugins.UnknownNameError` with suggestions from gymnasium's registry.
 
 A few common ids are registered explicitly, with normalisation where an honest one is known:
 low is a uniform-random policy's mean return measured in this repository with
@@ -25,7 +25,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.spaces import Box
 
-from benchmark.registry import UnknownNameError
+from algorithms.plugins import UnknownNameError
 from benchmark.tasks import TASKS, register_task
 from benchmark.tasks.base import Score, TaskSpec
 

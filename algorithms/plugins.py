@@ -1,9 +1,10 @@
 """A small named registry with entry-point discovery and did-you-mean suggestions.
 
 Two registries use it: algorithms (`algorithms.registry`) and tasks (`benchmark.tasks`). Entries
-come from decorators inside this project and from the entry-point groups `benchmark.algorithms` and
-`benchmark.tasks` of installed packages: an entry point names a module (or an object in it) whose
-import registers its entries.
+come from this project's built-in modules, imported on first use, and from the entry-point groups
+`benchmark.algorithms` and `benchmark.tasks` of installed packages: an entry point names a module
+(or an object in it) whose import registers its entries. It knows nothing of what its entries are,
+so it lives at the bottom of the algorithms package, which imports nothing from the harness.
 """
 
 from __future__ import annotations
@@ -72,11 +73,18 @@ class UnknownNameError(KeyError):
 
 
 class Registry(Generic[T]):
-    """Maps names to entries. Prefix resolvers build entries for open families (`gym/<env id>`)."""
+    """Maps names to entries. Prefix resolvers build entries for open families (`gym/<env id>`).
 
-    def __init__(self, kind: str, entry_point_group: str) -> None:
+    Looking a name up (`get`, `names`, `in`) first imports the `builtin_modules`, whose import
+    registers the built-in entries, then the installed plugins (each once)."""
+
+    def __init__(
+        self, kind: str, entry_point_group: str, builtin_modules: Sequence[str] = ()
+    ) -> None:
         self.kind = kind
         self.entry_point_group = entry_point_group
+        self.builtin_modules = tuple(builtin_modules)
+        self._builtins_loaded = False
         self._entries: dict[str, T] = {}
         self._resolvers: dict[str, Callable[[str], T | None]] = {}
         self._plugins_loaded = False
@@ -93,6 +101,14 @@ class Registry(Generic[T]):
     def add_resolver(self, prefix: str, resolve: Callable[[str], T | None]) -> None:
         """Names starting with `prefix` that are not registered are built by `resolve(name)`."""
         self._resolvers[prefix] = resolve
+
+    def load_builtins(self) -> None:
+        """Import the built-in modules (once all imported: a failed import is retried, not
+        hidden)."""
+        if not self._builtins_loaded:
+            for module in self.builtin_modules:
+                importlib.import_module(module)
+            self._builtins_loaded = True
 
     def load_plugins(self) -> None:
         """Import every installed entry point of this registry's group (once).
@@ -118,6 +134,7 @@ class Registry(Generic[T]):
                     )
 
     def get(self, name: str) -> T:
+        self.load_builtins()
         self.load_plugins()
         if name in self._entries:
             return self._entries[name]
@@ -132,6 +149,7 @@ class Registry(Generic[T]):
         return difflib.get_close_matches(name, self.names(), n=3, cutoff=0.5)
 
     def names(self) -> list[str]:
+        self.load_builtins()
         self.load_plugins()
         return sorted(self._entries)
 
@@ -158,8 +176,3 @@ def _distribution(ep: importlib.metadata.EntryPoint) -> str:
 def _line(error: BaseException) -> str:
     text = " ".join(str(error).split())
     return f"{type(error).__name__}: {text}" if text else type(error).__name__
-
-
-def import_module(path: str) -> None:
-    """Import a module by dotted path (used to register the built-in entries lazily)."""
-    importlib.import_module(path)
