@@ -16,11 +16,11 @@ import pytest
 import torch
 from torch import nn
 
+from algorithms.common.networks import mlp
 from algorithms.registry import get_algorithm
 from algorithms.skills.config import resolve_skill_config
 from algorithms.skills.model import SkillModel
 from algorithms.skills.priors import GaussianMLPPrior
-from algorithms.skills.vae import make_mlp
 from algorithms.spirl import (
     SPiRL,
     SPiRLConfig,
@@ -388,7 +388,7 @@ def batch_norm_skills() -> SkillModel:
     prior = skills.prior
     assert isinstance(prior, GaussianMLPPrior)
     torch.manual_seed(1)
-    prior.net = make_mlp(OBS_DIM, [32, 32], 2 * skills.latent_dim, "leaky_relu", batch_norm=True)
+    prior.net = mlp(OBS_DIM, [32, 32], 2 * skills.latent_dim, nn.LeakyReLU, batch_norm=True)
     for module in prior.net.modules():
         if isinstance(module, nn.BatchNorm1d):
             assert module.running_mean is not None and module.running_var is not None

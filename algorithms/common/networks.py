@@ -1,6 +1,6 @@
 """Network building blocks shared by the algorithms.
 
-- `mlp`: a plain multi-layer perceptron builder.
+- `mlp`: the multi-layer perceptron builder of every algorithm and of the skill model.
 - `SquashedGaussianActor`: the SAC policy, a Gaussian over pre-tanh actions whose sample is squashed
   by tanh and rescaled to the action box, with the exact change-of-variables log-density
   (`squash_gaussian` is the same computation as a free function of a given noise).
@@ -42,13 +42,19 @@ def mlp(
     out_dim: int,
     activation: Activation = relu_inplace,
     output_activation: Activation | None = None,
+    batch_norm: bool = False,
 ) -> nn.Sequential:
     """Linear layers `in_dim -> hidden[0] -> ... -> hidden[-1] -> out_dim`, with `activation()`
-    after every hidden layer and `output_activation()` (if given) after the last one."""
+    after every hidden layer (preceded by `nn.BatchNorm1d` if `batch_norm`) and
+    `output_activation()` (if given) after the last one. Parameters are created layer by layer in
+    that order, so a seeded RNG gives every network built the same way the same weights."""
     layers: list[nn.Module] = []
     dims = [in_dim, *hidden]
     for d_in, d_out in itertools.pairwise(dims):
-        layers += [nn.Linear(d_in, d_out), activation()]
+        layers.append(nn.Linear(d_in, d_out))
+        if batch_norm:
+            layers.append(nn.BatchNorm1d(d_out))
+        layers.append(activation())
     layers.append(nn.Linear(dims[-1], out_dim))
     if output_activation is not None:
         layers.append(output_activation())

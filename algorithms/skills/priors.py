@@ -24,9 +24,10 @@ import numpy as np
 import torch
 from torch import nn
 
+from algorithms.common.networks import mlp
 from algorithms.common.numpy_mlp import NumpyMLP
 from algorithms.skills.config import SkillConfig
-from algorithms.skills.vae import make_mlp
+from algorithms.skills.vae import HIDDEN_ACTIVATIONS
 
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 
@@ -80,12 +81,12 @@ class GaussianMLPPrior(SkillPrior):
     def __init__(self, obs_dim: int, cfg: SkillConfig) -> None:
         super().__init__()
         self.latent_dim = cfg.latent_dim
-        self.net = make_mlp(
+        self.net = mlp(
             obs_dim,
             [cfg.prior_hidden] * cfg.prior_layers,
             2 * cfg.latent_dim,
-            cfg.activation,
-            cfg.prior_batch_norm,
+            HIDDEN_ACTIVATIONS[cfg.activation],
+            batch_norm=cfg.prior_batch_norm,
         )
 
     def distribution(self, s: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -122,7 +123,7 @@ class AffineCoupling(nn.Module):
     def __init__(self, latent_dim: int, obs_dim: int, hidden: int, mask: torch.Tensor) -> None:
         super().__init__()
         self.register_buffer("mask", mask)
-        self.net = make_mlp(latent_dim + obs_dim, [hidden, hidden], 2 * latent_dim, "relu")
+        self.net = mlp(latent_dim + obs_dim, [hidden, hidden], 2 * latent_dim, nn.ReLU)
         last = self.net[-1]
         assert isinstance(last, nn.Linear)
         nn.init.zeros_(last.weight)  # start as the identity map
@@ -167,8 +168,8 @@ class HalfSplitCoupling(nn.Module):
         self.split, self.flip = k, flip
         kept, free = (latent_dim - k, k) if flip else (k, latent_dim - k)
         widths = [hidden, hidden]
-        self.scale_net = make_mlp(kept + obs_dim, widths, free, "leaky_relu", output="tanh")
-        self.shift_net = make_mlp(kept + obs_dim, widths, free, "leaky_relu")
+        self.scale_net = mlp(kept + obs_dim, widths, free, nn.LeakyReLU, nn.Tanh)
+        self.shift_net = mlp(kept + obs_dim, widths, free, nn.LeakyReLU)
 
     def _halves(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(kept, transformed) halves of x."""

@@ -13,37 +13,16 @@ already normalised (`SkillModel` does it).
 
 from __future__ import annotations
 
-import itertools
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import torch
 from torch import nn
 
+from algorithms.common.networks import Activation, mlp
 from algorithms.skills.config import SkillConfig
 
-
-def make_mlp(
-    in_dim: int,
-    hidden: Sequence[int],
-    out_dim: int,
-    activation: str = "leaky_relu",
-    batch_norm: bool = False,
-    output: str = "linear",
-) -> nn.Sequential:
-    """Linear -> [BatchNorm] -> activation per hidden size, then a linear output [-> tanh]."""
-    act: type[nn.Module] = nn.LeakyReLU if activation == "leaky_relu" else nn.ReLU
-    layers: list[nn.Module] = []
-    dims = [in_dim, *hidden]
-    for d_in, d_out in itertools.pairwise(dims):
-        layers.append(nn.Linear(d_in, d_out))
-        if batch_norm:
-            layers.append(nn.BatchNorm1d(d_out))
-        layers.append(act())
-    layers.append(nn.Linear(dims[-1], out_dim))
-    if output == "tanh":
-        layers.append(nn.Tanh())
-    return nn.Sequential(*layers)
+HIDDEN_ACTIVATIONS: dict[str, Activation] = {"leaky_relu": nn.LeakyReLU, "relu": nn.ReLU}
+"""The activations a `SkillConfig.activation` names (LeakyReLU with torch's default slope)."""
 
 
 class SkillEncoder(nn.Module):
@@ -54,12 +33,12 @@ class SkillEncoder(nn.Module):
         self.use_states = cfg.encoder_input == "state_actions"
         in_dim = act_dim + (obs_dim if self.use_states else 0)
         self.lstm = nn.LSTM(in_dim, cfg.encoder_hidden, cfg.encoder_layers, batch_first=True)
-        self.head = make_mlp(
+        self.head = mlp(
             cfg.encoder_hidden,
             cfg.encoder_head,
             2 * cfg.latent_dim,
-            cfg.activation,
-            cfg.batch_norm,
+            HIDDEN_ACTIVATIONS[cfg.activation],
+            batch_norm=cfg.batch_norm,
         )
 
     def forward(
@@ -77,13 +56,13 @@ class ClosedLoopDecoder(nn.Module):
 
     def __init__(self, obs_dim: int, act_dim: int, cfg: SkillConfig) -> None:
         super().__init__()
-        self.net = make_mlp(
+        self.net = mlp(
             obs_dim + cfg.latent_dim,
             cfg.decoder_hidden,
             act_dim,
-            cfg.activation,
-            cfg.batch_norm,
-            cfg.decoder_output,
+            HIDDEN_ACTIVATIONS[cfg.activation],
+            nn.Tanh if cfg.decoder_output == "tanh" else None,
+            batch_norm=cfg.batch_norm,
         )
 
     def forward(self, states: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
