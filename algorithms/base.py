@@ -41,6 +41,12 @@ PositiveInt = Annotated[int, Field(gt=0)]
 """An int > 0 (config field type)."""
 PositiveFloat = Annotated[float, Field(gt=0)]
 """A float > 0 (config field type)."""
+NonNegativeInt = Annotated[int, Field(ge=0)]
+"""An int >= 0 (config field type)."""
+PositiveFraction = Annotated[float, Field(gt=0, le=1)]
+"""A float in (0, 1] (config field type: a discount, a Polyak coefficient)."""
+HiddenSizes = Annotated[tuple[PositiveInt, ...], Field(min_length=1)]
+"""Hidden layer widths of an MLP, at least one layer (config field type)."""
 
 
 class AlgorithmConfig(BaseModel):

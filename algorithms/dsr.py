@@ -81,7 +81,7 @@ import torch
 from pydantic import Field
 from torch import nn
 
-from algorithms.base import PositiveFloat, PositiveInt, TrainContext
+from algorithms.base import HiddenSizes, PositiveFloat, PositiveInt, TrainContext
 from algorithms.common.numpy_mlp import NumpyMLP
 from algorithms.common.ppo import GaussianPolicy, normalize
 from algorithms.common.rnd import RND, NumpyRND, refinement_weight
@@ -113,7 +113,7 @@ class DSRConfig(HierarchicalPPOConfig):
     rnd_k: Annotated[float, Field(lt=0)] = -300.0
     """k < 0, the mapping's steepness (DSR's Fig. 9 sweeps −400 to −200, unconfirmed; ours: the
     middle)."""
-    rnd_hidden_sizes: Annotated[tuple[PositiveInt, ...], Field(min_length=1)] = (64, 64)
+    rnd_hidden_sizes: HiddenSizes = (64, 64)
     """Hidden widths of the RND target and predictor, ReLU (ours)."""
     rnd_out_dim: PositiveInt = 16
     """Output size of the RND networks (ours)."""

@@ -33,7 +33,15 @@ import torch
 from pydantic import Field
 from torch import nn
 
-from algorithms.base import Algorithm, AlgorithmConfig, PositiveFloat, PositiveInt, TrainContext
+from algorithms.base import (
+    Algorithm,
+    AlgorithmConfig,
+    HiddenSizes,
+    PositiveFloat,
+    PositiveFraction,
+    PositiveInt,
+    TrainContext,
+)
 from algorithms.common.numpy_mlp import NumpyMLP
 from algorithms.common.ppo import (
     GaussianPolicy,
@@ -62,11 +70,11 @@ class HierarchicalPPOConfig(AlgorithmConfig):
     hl_steps_per_epoch: PositiveInt = 3000
     """High-level steps collected per epoch before each update (ReSkill: 3000, summed over its 15
     MPI workers, 200 each); the epoch runs on to its episode's end."""
-    gamma: Annotated[float, Field(gt=0, le=1)] = 0.99
+    gamma: PositiveFraction = 0.99
     """Discount per env step γ (ReSkill: 0.99)."""
     lam: Annotated[float, Field(ge=0, le=1)] = 0.97
     """GAE λ (ReSkill: 0.97)."""
-    hidden_sizes: Annotated[tuple[PositiveInt, ...], Field(min_length=1)] = (64, 64)
+    hidden_sizes: HiddenSizes = (64, 64)
     """Hidden widths of every policy and value MLP, tanh (ReSkill: hid 64, l 2)."""
     init_log_std: float = -0.5
     """Initial log-std of the Gaussian policies (ReSkill: −0.5)."""

@@ -11,18 +11,20 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Mapping
-from typing import Annotated, Any
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch
-from pydantic import Field
 
 from algorithms.base import (
     Algorithm,
     AlgorithmConfig,
     FunctionPolicy,
+    HiddenSizes,
+    NonNegativeInt,
     PositiveFloat,
+    PositiveFraction,
     PositiveInt,
     TrainContext,
 )
@@ -35,15 +37,15 @@ from algorithms.registry import register_algorithm
 class SACConfig(AlgorithmConfig):
     """Hyper-parameters of SAC."""
 
-    gamma: Annotated[float, Field(gt=0, le=1)] = 0.99
+    gamma: PositiveFraction = 0.99
     """Discount factor (CleanRL and SB3: 0.99)."""
-    tau: Annotated[float, Field(gt=0, le=1)] = 0.005
+    tau: PositiveFraction = 0.005
     """Polyak coefficient of the target critics, per update (CleanRL and SB3: 0.005)."""
     batch_size: PositiveInt = 256
     """Minibatch size of each update (CleanRL and SB3: 256)."""
     buffer_size: PositiveInt = 1_000_000
     """Replay capacity in transitions (CleanRL and SB3: 1e6)."""
-    learning_starts: Annotated[int, Field(ge=0)] = 5000
+    learning_starts: NonNegativeInt = 5000
     """Env steps of uniform random actions before the first update (CleanRL: 5e3; SB3: 100)."""
     policy_lr: PositiveFloat = 3e-4
     """Adam learning rate of the actor (CleanRL and SB3: 3e-4)."""
@@ -51,7 +53,7 @@ class SACConfig(AlgorithmConfig):
     """Adam learning rate of the critics (CleanRL: 1e-3; SB3: 3e-4)."""
     alpha_lr: PositiveFloat = 1e-3
     """Adam learning rate of log α (CleanRL: q_lr, 1e-3; SB3: 3e-4)."""
-    hidden_sizes: Annotated[tuple[PositiveInt, ...], Field(min_length=1)] = (256, 256)
+    hidden_sizes: HiddenSizes = (256, 256)
     """Hidden layer widths of the actor and of each critic, ReLU (CleanRL and SB3: 256-256)."""
     alpha: PositiveFloat = 1.0
     """Entropy coefficient α: its initial value, or its fixed value without autotune (CleanRL and

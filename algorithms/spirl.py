@@ -47,7 +47,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Mapping
-from typing import Annotated, Any, Literal, Self
+from typing import Any, Literal, Self
 
 import gymnasium as gym
 import numpy as np
@@ -55,7 +55,16 @@ import torch
 from pydantic import Field
 from torch import nn
 
-from algorithms.base import Algorithm, AlgorithmConfig, PositiveFloat, PositiveInt, TrainContext
+from algorithms.base import (
+    Algorithm,
+    AlgorithmConfig,
+    HiddenSizes,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveFraction,
+    PositiveInt,
+    TrainContext,
+)
 from algorithms.common.networks import (
     EnsembleLinear,
     QEnsemble,
@@ -85,15 +94,15 @@ class SPiRLConfig(AlgorithmConfig):
 
     skills: SkillSelection = Field(default_factory=lambda: SkillSelection(preset="spirl"))
     """The skill model: preset + overrides (SPiRL: its closed-loop model, preset `spirl`)."""
-    gamma: Annotated[float, Field(gt=0, le=1)] = 0.99
+    gamma: PositiveFraction = 0.99
     """Discount per high-level step, not γ^H (SPiRL: 0.99, rl/components/agent.py:32)."""
-    tau: Annotated[float, Field(gt=0, le=1)] = 5e-3
+    tau: PositiveFraction = 5e-3
     """Polyak coefficient of the target critics, every update (SPiRL: 5e-3, agent.py:38)."""
     batch_size: PositiveInt = 256
     """HL transitions per minibatch (SPiRL: 256, cl conf:51)."""
     buffer_size: PositiveInt = 100_000
     """Replay capacity in HL transitions (SPiRL: 1e5, cl conf:38; kitchen: the 1e6 default)."""
-    warmup_hl_steps: Annotated[int, Field(ge=0)] = 5000
+    warmup_hl_steps: NonNegativeInt = 5000
     """HL transitions of prior samples before any update (SPiRL: 5e3 HL, cl conf:31, sampler.py)."""
     timeout_as_terminal: bool = True
     """Time limits stored as terminal (SPiRL, sampler.py:197-201); False: bootstrap (true MDP)."""
@@ -105,7 +114,7 @@ class SPiRLConfig(AlgorithmConfig):
     """Adam learning rate of the critics (SPiRL: 3e-4, ac_agent.py:101)."""
     alpha_lr: PositiveFloat = 3e-4
     """Adam learning rate of log α (SPiRL: 3e-4, ac_agent.py:102)."""
-    critic_hidden_sizes: Annotated[tuple[PositiveInt, ...], Field(min_length=1)] = (256, 256, 256)
+    critic_hidden_sizes: HiddenSizes = (256, 256, 256)
     """Critic hidden widths (SPiRL: n_layers 2, i.e. 3 × 256, cl conf:114-115; kitchen 6 × 256)."""
     critic_activation: Literal["leaky_relu", "relu"] = "leaky_relu"
     """Critic activation (SPiRL: LeakyReLU(0.2), modules/layers.py:47); relu: our SAC's."""
