@@ -34,11 +34,19 @@ from pydantic import BaseModel, ConfigDict, Field
 if TYPE_CHECKING:  # annotations only: importing the contract (and configs) needs no torch
     import torch
 
+    from algorithms.skills.model import SkillModel
+
 
 PositiveInt = Annotated[int, Field(gt=0)]
 """An int > 0 (config field type)."""
 PositiveFloat = Annotated[float, Field(gt=0)]
 """A float > 0 (config field type)."""
+NonNegativeInt = Annotated[int, Field(ge=0)]
+"""An int >= 0 (config field type)."""
+PositiveFraction = Annotated[float, Field(gt=0, le=1)]
+"""A float in (0, 1] (config field type: a discount, a Polyak coefficient)."""
+HiddenSizes = Annotated[tuple[PositiveInt, ...], Field(min_length=1)]
+"""Hidden layer widths of an MLP, at least one layer (config field type)."""
 
 
 class AlgorithmConfig(BaseModel):
@@ -127,7 +135,7 @@ class Algorithm(ABC):
         action_space: gym.spaces.Box,
         seed: int,
         device: torch.device,
-        skills: Any | None = None,
+        skills: SkillModel | None = None,
     ) -> None:
         self.config = config
         self.observation_space = observation_space

@@ -13,7 +13,7 @@ have). The ranges k ∈ [−400, −200], c ∈ [0.2, 0.6] of its Fig. 9 come fr
 of the paper, not from the discussion: unconfirmed.
 
 **Our reconstruction** (each point is a choice the paper leaves open):
-1. The shared core of ReSkill (`algorithms.common.hierarchical`): the high level acts in the
+1. The shared core of ReSkill (`algorithms.hierarchical`): the high level acts in the
    flow prior's base space, z = prior.inverse(n, s); residual input (s, z, a_dec); the same
    networks, PPO settings and epoch size as ReSkill (the paper gives none of its own).
 2. TA-MDP transitions (s_t, z_t, R_t, s_{t+h}) with h = H, or fewer for a skill cut by the
@@ -81,16 +81,16 @@ import torch
 from pydantic import Field
 from torch import nn
 
-from algorithms.base import PositiveFloat, PositiveInt, TrainContext
-from algorithms.common.hierarchical import (
+from algorithms.base import HiddenSizes, PositiveFloat, PositiveInt, TrainContext
+from algorithms.common.numpy_mlp import NumpyMLP
+from algorithms.common.ppo import GaussianPolicy, normalize
+from algorithms.common.rnd import RND, NumpyRND, refinement_weight
+from algorithms.hierarchical import (
     COST_HINTS,
     HierarchicalPPO,
     HierarchicalPPOConfig,
     WeightFn,
 )
-from algorithms.common.numpy_mlp import NumpyMLP
-from algorithms.common.ppo import GaussianPolicy, normalize
-from algorithms.common.rnd import RND, NumpyRND, refinement_weight
 from algorithms.registry import register_algorithm
 from algorithms.skills.vae import ClosedLoopDecoder
 
@@ -113,7 +113,7 @@ class DSRConfig(HierarchicalPPOConfig):
     rnd_k: Annotated[float, Field(lt=0)] = -300.0
     """k < 0, the mapping's steepness (DSR's Fig. 9 sweeps −400 to −200, unconfirmed; ours: the
     middle)."""
-    rnd_hidden_sizes: Annotated[tuple[PositiveInt, ...], Field(min_length=1)] = (64, 64)
+    rnd_hidden_sizes: HiddenSizes = (64, 64)
     """Hidden widths of the RND target and predictor, ReLU (ours)."""
     rnd_out_dim: PositiveInt = 16
     """Output size of the RND networks (ours)."""

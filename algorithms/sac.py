@@ -11,38 +11,41 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Mapping
-from typing import Annotated, Any
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch
-from pydantic import Field
 
 from algorithms.base import (
     Algorithm,
     AlgorithmConfig,
     FunctionPolicy,
+    HiddenSizes,
+    NonNegativeInt,
     PositiveFloat,
+    PositiveFraction,
     PositiveInt,
     TrainContext,
 )
 from algorithms.common.replay import ReplayBuffer
 from algorithms.common.sac_core import SACCore
+from algorithms.common.seeding import seed_streams, seeded_init
 from algorithms.registry import register_algorithm
 
 
 class SACConfig(AlgorithmConfig):
     """Hyper-parameters of SAC."""
 
-    gamma: Annotated[float, Field(gt=0, le=1)] = 0.99
+    gamma: PositiveFraction = 0.99
     """Discount factor (CleanRL and SB3: 0.99)."""
-    tau: Annotated[float, Field(gt=0, le=1)] = 0.005
+    tau: PositiveFraction = 0.005
     """Polyak coefficient of the target critics, per update (CleanRL and SB3: 0.005)."""
     batch_size: PositiveInt = 256
     """Minibatch size of each update (CleanRL and SB3: 256)."""
     buffer_size: PositiveInt = 1_000_000
     """Replay capacity in transitions (CleanRL and SB3: 1e6)."""
-    learning_starts: Annotated[int, Field(ge=0)] = 5000
+    learning_starts: NonNegativeInt = 5000
     """Env steps of uniform random actions before the first update (CleanRL: 5e3; SB3: 100)."""
     policy_lr: PositiveFloat = 3e-4
     """Adam learning rate of the actor (CleanRL and SB3: 3e-4)."""
@@ -50,7 +53,7 @@ class SACConfig(AlgorithmConfig):
     """Adam learning rate of the critics (CleanRL: 1e-3; SB3: 3e-4)."""
     alpha_lr: PositiveFloat = 1e-3
     """Adam learning rate of log α (CleanRL: q_lr, 1e-3; SB3: 3e-4)."""
-    hidden_sizes: Annotated[tuple[PositiveInt, ...], Field(min_length=1)] = (256, 256)
+    hidden_sizes: HiddenSizes = (256, 256)
     """Hidden layer widths of the actor and of each critic, ReLU (CleanRL and SB3: 256-256)."""
     alpha: PositiveFloat = 1.0
     """Entropy coefficient α: its initial value, or its fixed value without autotune (CleanRL and
@@ -93,13 +96,10 @@ class SAC(Algorithm):
         self.action_low = np.asarray(action_space.low, dtype=np.float32)
         self.action_high = np.asarray(action_space.high, dtype=np.float32)
 
-        # Three independent streams from the seed: initial weights, policy noise, numpy (random
-        # actions and minibatch indices). The weights are drawn inside `fork_rng`, so building a SAC
-        # neither depends on nor changes torch's global RNG; during training only the algorithm's
-        # own generators are used, and their states are in `state_dict`.
-        init_seq, noise_seq, numpy_seq = np.random.SeedSequence(seed).spawn(3)
-        with torch.random.fork_rng(devices=[]):
-            torch.default_generator.manual_seed(int(init_seq.generate_state(1)[0]))
+        # The seed's streams (`algorithms.common.seeding`): initial weights, policy noise, numpy
+        # (random actions and minibatch indices).
+        streams = seed_streams(seed)
+        with seeded_init(streams.init):
             self.core = SACCore(
                 obs_dim,
                 self.action_low,
@@ -115,9 +115,9 @@ class SAC(Algorithm):
                 target_entropy=config.target_entropy,
                 log_std_bounds=config.log_std_bounds,
                 device=device,
-                seed=int(noise_seq.generate_state(1)[0]),
+                seed=streams.noise,
             )
-        self.rng = np.random.default_rng(numpy_seq)
+        self.rng = np.random.default_rng(streams.numpy)
         self.replay = ReplayBuffer(obs_dim, self.action_low.size, config.buffer_size, rng=self.rng)
 
     def train(self, ctx: TrainContext) -> None:

@@ -47,7 +47,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Mapping
-from typing import Annotated, Any, Literal, Self
+from typing import Any, Literal, Self
 
 import gymnasium as gym
 import numpy as np
@@ -55,7 +55,16 @@ import torch
 from pydantic import Field
 from torch import nn
 
-from algorithms.base import Algorithm, AlgorithmConfig, PositiveFloat, PositiveInt, TrainContext
+from algorithms.base import (
+    Algorithm,
+    AlgorithmConfig,
+    HiddenSizes,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveFraction,
+    PositiveInt,
+    TrainContext,
+)
 from algorithms.common.networks import (
     EnsembleLinear,
     QEnsemble,
@@ -63,7 +72,8 @@ from algorithms.common.networks import (
     relu_inplace,
 )
 from algorithms.common.replay import Batch, ReplayBuffer
-from algorithms.common.sac_core import SACCore, _adam
+from algorithms.common.sac_core import SACCore, make_adam
+from algorithms.common.seeding import STREAMS, seed_streams, seeded_init
 from algorithms.registry import register_algorithm
 from algorithms.skills.config import SkillSelection
 from algorithms.skills.model import SkillModel, frozen_closed_loop_model
@@ -73,8 +83,8 @@ _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 
 _BATCH_NORM = (nn.BatchNorm1d, nn.BatchNorm2d, nn.BatchNorm3d)
 
-_EVAL_NOISE_STREAM = 3
-"""Spawn-key slot of the evaluation noise: training uses SeedSequence(seed).spawn(3), slots 0-2."""
+_EVAL_NOISE_STREAM = STREAMS
+"""Spawn-key slot of the evaluation noise: the training streams (`seed_streams`) are below it."""
 
 
 class SPiRLConfig(AlgorithmConfig):
@@ -84,15 +94,15 @@ class SPiRLConfig(AlgorithmConfig):
 
     skills: SkillSelection = Field(default_factory=lambda: SkillSelection(preset="spirl"))
     """The skill model: preset + overrides (SPiRL: its closed-loop model, preset `spirl`)."""
-    gamma: Annotated[float, Field(gt=0, le=1)] = 0.99
+    gamma: PositiveFraction = 0.99
     """Discount per high-level step, not γ^H (SPiRL: 0.99, rl/components/agent.py:32)."""
-    tau: Annotated[float, Field(gt=0, le=1)] = 5e-3
+    tau: PositiveFraction = 5e-3
     """Polyak coefficient of the target critics, every update (SPiRL: 5e-3, agent.py:38)."""
     batch_size: PositiveInt = 256
     """HL transitions per minibatch (SPiRL: 256, cl conf:51)."""
     buffer_size: PositiveInt = 100_000
     """Replay capacity in HL transitions (SPiRL: 1e5, cl conf:38; kitchen: the 1e6 default)."""
-    warmup_hl_steps: Annotated[int, Field(ge=0)] = 5000
+    warmup_hl_steps: NonNegativeInt = 5000
     """HL transitions of prior samples before any update (SPiRL: 5e3 HL, cl conf:31, sampler.py)."""
     timeout_as_terminal: bool = True
     """Time limits stored as terminal (SPiRL, sampler.py:197-201); False: bootstrap (true MDP)."""
@@ -104,7 +114,7 @@ class SPiRLConfig(AlgorithmConfig):
     """Adam learning rate of the critics (SPiRL: 3e-4, ac_agent.py:101)."""
     alpha_lr: PositiveFloat = 3e-4
     """Adam learning rate of log α (SPiRL: 3e-4, ac_agent.py:102)."""
-    critic_hidden_sizes: Annotated[tuple[PositiveInt, ...], Field(min_length=1)] = (256, 256, 256)
+    critic_hidden_sizes: HiddenSizes = (256, 256, 256)
     """Critic hidden widths (SPiRL: n_layers 2, i.e. 3 × 256, cl conf:114-115; kitchen 6 × 256)."""
     critic_activation: Literal["leaky_relu", "relu"] = "leaky_relu"
     """Critic activation (SPiRL: LeakyReLU(0.2), modules/layers.py:47); relu: our SAC's."""
@@ -266,7 +276,7 @@ class SPiRLCore(SACCore):
         device: torch.device,
         seed: int,
     ) -> None:
-        """Weights come from torch's global RNG (build inside `torch.random.fork_rng`)."""
+        """Weights come from torch's global RNG (build inside `seeded_init`)."""
         n_z = skills.latent_dim
         bound = np.full(n_z, config.z_scale, dtype=np.float32)
         super().__init__(
@@ -293,11 +303,13 @@ class SPiRLCore(SACCore):
         self.actor = PriorInitPolicy(
             skills, config.z_scale, config.log_std_bounds, config.init_policy_from_prior
         ).to(self.device)
-        self.actor_optimizer = _adam(list(self.actor.parameters()), config.policy_lr, self.device)
+        self.actor_optimizer = make_adam(
+            list(self.actor.parameters()), config.policy_lr, self.device
+        )
         # SPiRL's critics (LeakyReLU(0.2), Xavier-normal weights) replace the core's.
         self.critic = build_critic(obs_dim, n_z, config).to(self.device)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
-        self.critic_optimizer = _adam(list(self.critic.parameters()), config.q_lr, self.device)
+        self.critic_optimizer = make_adam(list(self.critic.parameters()), config.q_lr, self.device)
         self._critic_params = list(self.critic.parameters())
         self._target_params = list(self.critic_target.parameters())
 
@@ -436,7 +448,7 @@ class SPiRL(Algorithm):
         action_space: gym.spaces.Box,
         seed: int,
         device: torch.device,
-        skills: Any | None = None,
+        skills: SkillModel | None = None,
     ) -> None:
         super().__init__(config, observation_space, action_space, seed, device, skills)
         assert isinstance(config, SPiRLConfig)
@@ -446,15 +458,12 @@ class SPiRL(Algorithm):
         self.action_low = np.asarray(action_space.low, dtype=np.float32)
         self.action_high = np.asarray(action_space.high, dtype=np.float32)
 
-        # Independent streams from the seed: initial weights, torch noise (policy and prior
-        # samples, KL samples), numpy (minibatch indices). See `algorithms.sac`.
-        init_seq, noise_seq, numpy_seq = np.random.SeedSequence(seed).spawn(3)
-        with torch.random.fork_rng(devices=[]):
-            torch.default_generator.manual_seed(int(init_seq.generate_state(1)[0]))
-            self.core = SPiRLCore(
-                obs_dim, self.skill_model, config, device, int(noise_seq.generate_state(1)[0])
-            )
-        self.rng = np.random.default_rng(numpy_seq)
+        # The seed's streams (`algorithms.common.seeding`): initial weights, torch noise (policy
+        # and prior samples, KL samples), numpy (minibatch indices).
+        streams = seed_streams(seed)
+        with seeded_init(streams.init):
+            self.core = SPiRLCore(obs_dim, self.skill_model, config, device, streams.noise)
+        self.rng = np.random.default_rng(streams.numpy)
         self.replay = ReplayBuffer(
             obs_dim, self.skill_model.latent_dim, config.buffer_size, rng=self.rng
         )

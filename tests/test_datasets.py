@@ -1,5 +1,5 @@
 """Demonstration datasets: the format's round trip and checks, and a data family from an installed
-package (entry-point group `skillbench.data_families`) collected and trained on by the CLI."""
+package (entry-point group `benchmark.data_families`) collected and trained on by the CLI."""
 
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
 A data family (ReSkill's "blocks" and "hook") collects demonstration episodes for the tasks whose
 `TaskSpec.data_family` names it. `get_data_family("blocks")` returns its `DataFamily`. Built-in
 families register on first use; other packages register theirs through the entry-point group
-`skillbench.data_families` (the entry point names a module whose import calls
+`benchmark.data_families` (the entry point names a module whose import calls
 `register_data_family`).
 """
 
@@ -12,10 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from algorithms.plugins import Registry
 from benchmark.datasets.format import Demonstrations
-from benchmark.registry import Registry, import_module
 
-ENTRY_POINT_GROUP = "skillbench.data_families"
+ENTRY_POINT_GROUP = "benchmark.data_families"
 
 
 class CollectDemonstrations(Protocol):
@@ -55,19 +55,12 @@ class DataFamily:
     (e.g. "ReSkill's scripted controllers with Perlin action noise")."""
 
 
-DATA_FAMILIES: Registry[DataFamily] = Registry("data family", ENTRY_POINT_GROUP)
-
-# Modules that register the built-in data families when imported.
-_BUILTIN_MODULES = ("benchmark.tasks.reskill.collect",)
-_builtins_loaded = False
-
-
-def _load_builtins() -> None:
-    global _builtins_loaded
-    if not _builtins_loaded:
-        for module in _BUILTIN_MODULES:
-            import_module(module)
-        _builtins_loaded = True  # only once all imported: a failed import is retried, not hidden
+DATA_FAMILIES: Registry[DataFamily] = Registry(
+    "data family",
+    ENTRY_POINT_GROUP,
+    # Modules that register the built-in data families when imported.
+    builtin_modules=("benchmark.tasks.reskill.collect",),
+)
 
 
 def register_data_family(family: DataFamily) -> DataFamily:
@@ -76,12 +69,10 @@ def register_data_family(family: DataFamily) -> DataFamily:
 
 
 def get_data_family(name: str) -> DataFamily:
-    _load_builtins()
     return DATA_FAMILIES.get(name)
 
 
 def data_family_names() -> list[str]:
-    _load_builtins()
     return DATA_FAMILIES.names()
 
 

@@ -33,7 +33,15 @@ import torch
 from pydantic import Field
 from torch import nn
 
-from algorithms.base import Algorithm, AlgorithmConfig, PositiveFloat, PositiveInt, TrainContext
+from algorithms.base import (
+    Algorithm,
+    AlgorithmConfig,
+    HiddenSizes,
+    PositiveFloat,
+    PositiveFraction,
+    PositiveInt,
+    TrainContext,
+)
 from algorithms.common.numpy_mlp import NumpyMLP
 from algorithms.common.ppo import (
     GaussianPolicy,
@@ -42,6 +50,7 @@ from algorithms.common.ppo import (
     ppo_policy_update,
     value_update,
 )
+from algorithms.common.seeding import seed_streams, seeded_init
 from algorithms.skills.config import SkillSelection
 from algorithms.skills.model import SkillModel, frozen_closed_loop_model
 from algorithms.skills.priors import NumpyInverse
@@ -61,11 +70,11 @@ class HierarchicalPPOConfig(AlgorithmConfig):
     hl_steps_per_epoch: PositiveInt = 3000
     """High-level steps collected per epoch before each update (ReSkill: 3000, summed over its 15
     MPI workers, 200 each); the epoch runs on to its episode's end."""
-    gamma: Annotated[float, Field(gt=0, le=1)] = 0.99
+    gamma: PositiveFraction = 0.99
     """Discount per env step γ (ReSkill: 0.99)."""
     lam: Annotated[float, Field(ge=0, le=1)] = 0.97
     """GAE λ (ReSkill: 0.97)."""
-    hidden_sizes: Annotated[tuple[PositiveInt, ...], Field(min_length=1)] = (64, 64)
+    hidden_sizes: HiddenSizes = (64, 64)
     """Hidden widths of every policy and value MLP, tanh (ReSkill: hid 64, l 2)."""
     init_log_std: float = -0.5
     """Initial log-std of the Gaussian policies (ReSkill: −0.5)."""
@@ -264,7 +273,7 @@ class HierarchicalPPO(Algorithm):
         action_space: gym.spaces.Box,
         seed: int,
         device: torch.device,
-        skills: Any | None = None,
+        skills: SkillModel | None = None,
     ) -> None:
         super().__init__(config, observation_space, action_space, seed, device, skills)
         assert isinstance(config, HierarchicalPPOConfig)
@@ -279,20 +288,19 @@ class HierarchicalPPO(Algorithm):
             np.asarray(action_space.high, dtype=np.float32),
         )
 
-        # Independent streams from the seed: initial weights, torch noise (policy samples),
-        # numpy (minibatch order). As in `algorithms.sac`.
-        init_seq, noise_seq, numpy_seq = np.random.SeedSequence(seed).spawn(3)
+        # The seed's streams (`algorithms.common.seeding`): initial weights, torch noise (policy
+        # samples), numpy (minibatch order).
+        streams = seed_streams(seed)
         self.modules: dict[str, nn.Module] = {}
         self.optimizers: dict[str, torch.optim.Optimizer] = {}
-        with torch.random.fork_rng(devices=[]):
-            torch.default_generator.manual_seed(int(init_seq.generate_state(1)[0]))
+        with seeded_init(streams.init):
             self.build_networks()
         for module in self.modules.values():
             module.to(device)
         self.make_optimizers()
         self.generator = torch.Generator(device=device)
-        self.generator.manual_seed(int(noise_seq.generate_state(1)[0]))
-        self.rng = np.random.default_rng(numpy_seq)
+        self.generator.manual_seed(streams.noise)
+        self.rng = np.random.default_rng(streams.numpy)
         self.rollout = SkillRollout()
         self.epochs_done = 0
         self.refresh_numpy_copies()
