@@ -94,8 +94,8 @@ def test_run_never_crashes_and_never_writes_outside(tmp_path_factory, monkeypatc
 
     monkeypatch.setattr(local, "launch", fake_launch)
     argv = ["run", str(path), "--results", str(results)]
-    for value in sets:
-        argv += ["--set", value]
+    # `--set=VALUE`: a value that starts with "-" would otherwise be argparse's to refuse
+    argv += [f"--set={value}" for value in sets]
     before = set(os.listdir(root))
     try:
         code = main(argv)
