@@ -59,7 +59,7 @@ DATA_FAMILIES: Registry[DataFamily] = Registry(
     "data family",
     ENTRY_POINT_GROUP,
     # Modules that register the built-in data families when imported.
-    builtin_modules=("benchmark.tasks.reskill.collect",),
+    builtin_modules=("benchmark.tasks.reskill.collect", "benchmark.tasks.metaworld_data"),
 )
 
 

@@ -48,6 +48,8 @@ from benchmark.tasks import register_task
 from benchmark.tasks.base import Score, TaskSpec
 
 __all__ = [
+    "DATA_FAMILY",
+    "DOWNSTREAM_TASKS",
     "FAMILY",
     "HORIZON",
     "MT1_SEED",
@@ -66,6 +68,17 @@ MT1_SEED = 0
 N_VARIATIONS = 50
 """How many variations MT1 generates per task (MetaWorld's `_N_GOALS`)."""
 TASK_VERSION = "1"
+DATA_FAMILY = "metaworld"
+"""The data family (`benchmark.tasks.metaworld_data`) whose skills the downstream tasks use."""
+DOWNSTREAM_TASKS = (
+    "assembly-v3",
+    "disassemble-v3",
+    "pick-place-wall-v3",
+    "stick-pull-v3",
+    "shelf-place-v3",
+)
+"""The tasks skill methods run on (MetaWorld's hard and very hard tasks); their skills are learned
+from demonstrations of the other tasks only."""
 
 Obs = npt.NDArray[np.float64]
 Act = npt.NDArray[np.float32]
@@ -178,6 +191,7 @@ def _spec(task: str) -> TaskSpec:
             f"[-1, 1], v2 shaped reward, {N_VARIATIONS} variations (metaworld.MT1 seed "
             f"{MT1_SEED}) chosen by the reset seed, no termination on success"
         ),
+        data_family=DATA_FAMILY if task in DOWNSTREAM_TASKS else None,
         version=TASK_VERSION,
     )
 

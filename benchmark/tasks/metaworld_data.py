@@ -1,0 +1,163 @@
+"""The "metaworld" data family: task-agnostic demonstrations from MetaWorld's own scripted experts.
+
+The skills of the MetaWorld downstream tasks (`DOWNSTREAM_TASKS`: the hard and very hard tasks)
+are learned from demonstrations of *other* MetaWorld tasks (`SOURCE_TASKS`), so a skill model
+never saw the task it is used on. All MetaWorld v3 tasks share one 39-d observation layout (hand
+position, gripper opening, two objects' positions and quaternions, the previous frame's copy of
+those, the goal) and one 4-d action (xyz in 1 cm units, gripper), so one model serves them all.
+
+Per episode `i` of a dataset with seed `s`, the generator `episode_rng(s, i)` draws the source task
+(uniformly), the env's reset seed (which fixes MetaWorld's task variation: see
+`benchmark.tasks.metaworld_tasks`) and ReSkill's Perlin action noise (on xyz, none on the gripper,
+in the env's action units; a MetaWorld action unit is 1 cm where a Fetch one is 5 cm, so the same
+noise moves the hand a fifth as far). Each step stores the observation (float32) and the action the
+env executed (expert + noise, clipped to [-1, 1]); the episode stops at the task's first success
+or at the 500-step horizon; episodes of 11 steps or fewer are dropped (sub-sequence length 10).
+Same arguments, byte-identical files, whatever the number of workers.
+
+Source tasks leave out, beside the downstream ones, the tasks whose experts solve fewer than 90% of
+episodes without noise (`WEAK_EXPERTS`, measured with `scripts/measure_scripted_policies.py
+metaworld --episodes 10`: peg-insert-side 7/10, soccer 7/10; every other task 9/10 or 10/10).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from benchmark.datasets.collection import episode_rng, run_in_chunks
+from benchmark.datasets.families import DataFamily, register_data_family
+from benchmark.datasets.format import Demonstrations, Episode, describe_files
+from benchmark.tasks.metaworld_tasks import (
+    DATA_FAMILY,
+    DOWNSTREAM_TASKS,
+    HORIZON,
+    MT1_SEED,
+    TASK_VERSION,
+    expert_policy,
+    make_metaworld_env,
+    metaworld_task_names,
+)
+from benchmark.tasks.reskill import controllers as reskill_noise
+
+COLLECTOR_VERSION = "1"
+DEFAULT_EPISODES = 10_000
+"""Sized for 2 cores (about 1.5 M env steps); no paper fixes a number for this setting."""
+SUBSEQ_LEN = 10
+OBS_DIM, ACTION_DIM = 39, 4
+WEAK_EXPERTS = ("peg-insert-side-v3", "soccer-v3")
+"""Tasks whose MetaWorld expert solves fewer than 90% of noiseless episodes (module docstring)."""
+
+
+def source_tasks() -> tuple[str, ...]:
+    """The tasks demonstrations come from: every MT1 task but downstream and weak-expert ones."""
+    left_out = set(DOWNSTREAM_TASKS) | set(WEAK_EXPERTS)
+    return tuple(task for task in metaworld_task_names() if task not in left_out)
+
+
+def run_episode(envs: dict[str, Any], seed: int, index: int, noise: bool) -> Episode:
+    """One expert episode (see the module docstring). `envs` caches one env per source task; the
+    episode's controller index is its task's position in `source_tasks()`."""
+    rng = episode_rng(seed, index)
+    tasks = source_tasks()
+    which = int(rng.integers(len(tasks)))
+    env_seed = int(rng.integers(2**31 - 1))
+    added = reskill_noise.action_noise(rng, HORIZON) if noise else np.zeros((HORIZON, ACTION_DIM))
+    if tasks[which] not in envs:
+        envs[tasks[which]] = make_metaworld_env(tasks[which])
+    env, expert = envs[tasks[which]], expert_policy(tasks[which])
+    obs, _ = env.reset(seed=env_seed)
+    observations = np.empty((HORIZON, OBS_DIM), dtype=np.float32)
+    actions = np.empty((HORIZON, ACTION_DIM), dtype=np.float32)
+    success, n = False, 0
+    for t in range(HORIZON):
+        action = np.clip(expert.get_action(obs) + added[t], -1.0, 1.0)
+        observations[t], actions[t] = obs, action
+        n = t + 1
+        obs, _, _, _, info = env.step(action.astype(np.float32))
+        if info["success"]:
+            success = True
+            break
+    return Episode(index, which, success, observations[:n], actions[:n])
+
+
+def _run_chunk(args: tuple[int, list[int], bool]) -> list[Episode]:
+    seed, indices, noise = args
+    envs: dict[str, Any] = {}
+    return [run_episode(envs, seed, index, noise) for index in indices]
+
+
+def dataset_key(episodes: int, seed: int, noise: bool = True) -> dict[str, Any]:
+    """Everything that determines a dataset (the artifact's content address)."""
+    return {
+        "kind": "metaworld-expert-demos",
+        "collector_version": COLLECTOR_VERSION,
+        "family": DATA_FAMILY,
+        "task_version": TASK_VERSION,
+        "mt1_seed": MT1_SEED,
+        "source_tasks": list(source_tasks()),
+        "episodes": int(episodes),
+        "seed": int(seed),
+        "noise": (
+            {
+                "kind": "perlin-1d",
+                "octaves": reskill_noise.NOISE_OCTAVES,
+                "step_divisor": reskill_noise.NOISE_STEP_DIVISOR,
+                "scale": reskill_noise.NOISE_SCALE,
+                "axes": "xyz (none on the gripper)",
+            }
+            if noise
+            else None
+        ),
+        "drop_episodes_up_to_steps": SUBSEQ_LEN + 1,
+    }
+
+
+def collect_demonstrations(
+    episodes: int, seed: int, *, noise: bool, workers: int, progress: bool
+) -> Demonstrations:
+    """The kept episodes and their metadata: counts and successes per source task."""
+    results = run_in_chunks(
+        _run_chunk, lambda indices: (seed, indices, noise), episodes, workers, "metaworld demos",
+        progress,
+    )  # fmt: skip
+    kept = [ep for ep in results if len(ep.actions) > SUBSEQ_LEN + 1]
+    by_task = {
+        task: {
+            "episodes": sum(ep.controller == i for ep in kept),
+            "successes": sum(ep.controller == i and ep.success for ep in kept),
+        }
+        for i, task in enumerate(source_tasks())
+    }
+    meta = {
+        "episodes_kept": len(kept),
+        "episodes_dropped": episodes - len(kept),
+        "steps": sum(len(ep.actions) for ep in kept),
+        "obs_dim": OBS_DIM,
+        "action_dim": ACTION_DIM,
+        "by_controller": by_task,
+        "files": describe_files(
+            observations="MetaWorld's 39-d observation before each action",
+            actions="expert action + noise, clipped to [-1, 1] (what the env executed)",
+            act_dim=ACTION_DIM,
+        ),
+        "source": "MetaWorld 3.1.1's scripted policies (metaworld.policies) on source_tasks()",
+    }
+    return Demonstrations(kept, OBS_DIM, ACTION_DIM, meta)
+
+
+register_data_family(
+    DataFamily(
+        name=DATA_FAMILY,
+        collect=collect_demonstrations,
+        dataset_key=dataset_key,
+        default_episodes=DEFAULT_EPISODES,
+        default_episodes_note="sized for 2 cores",
+        source="MetaWorld",
+        collector=(
+            "MetaWorld's scripted experts on the MT1 tasks other than the downstream ones, with "
+            "ReSkill's Perlin action noise"
+        ),
+    )
+)

@@ -1,0 +1,52 @@
+"""The "metaworld" data family: demonstrations from MetaWorld's own experts on tasks other than the
+downstream ones, seeded per episode, and the experts good enough to learn skills from."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from benchmark.datasets.collection import episode_rng
+from benchmark.datasets.families import get_data_family
+from benchmark.tasks import get_task
+from benchmark.tasks.metaworld_data import WEAK_EXPERTS, source_tasks
+from benchmark.tasks.metaworld_tasks import DOWNSTREAM_TASKS, expert_policy, make_metaworld_env
+
+
+def test_skills_of_a_downstream_task_never_come_from_its_own_demonstrations():
+    sources = set(source_tasks())
+    assert sources and not sources & set(DOWNSTREAM_TASKS) and not sources & set(WEAK_EXPERTS)
+    for task in DOWNSTREAM_TASKS:
+        assert get_task(f"metaworld/{task}").data_family == "metaworld"
+    assert get_task("metaworld/reach-v3").data_family is None  # a source task, not a downstream one
+
+
+def test_collection_is_seeded_per_episode_and_replays_from_its_reset_seed():
+    family = get_data_family("metaworld")
+    first = family.collect(6, 3, noise=True, workers=1, progress=False)
+    again = family.collect(6, 3, noise=True, workers=1, progress=False)
+    assert len(first.episodes) == len(again.episodes) > 0
+    for a, b in zip(first.episodes, again.episodes, strict=True):
+        np.testing.assert_array_equal(a.observations, b.observations)
+        np.testing.assert_array_equal(a.actions, b.actions)
+    episode = first.episodes[0]
+    task = source_tasks()[episode.controller]
+    rng = episode_rng(3, episode.index)
+    rng.integers(len(source_tasks()))  # the task draw
+    obs, _ = make_metaworld_env(task).reset(seed=int(rng.integers(2**31 - 1)))
+    np.testing.assert_allclose(obs, episode.observations[0], atol=1e-6)
+    assert np.all(np.abs(episode.actions) <= 1.0)
+
+
+@pytest.mark.parametrize("task", DOWNSTREAM_TASKS)
+def test_metaworlds_expert_solves_at_least_nine_in_ten_noiseless_episodes(task):
+    env, expert = make_metaworld_env(task), expert_policy(task)
+    solved = 0
+    for seed in range(10):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(500):
+            obs, _, _, _, info = env.step(np.clip(expert.get_action(obs), -1, 1))
+            if info["success"]:
+                solved += 1
+                break
+    assert solved >= 9, f"{task}: {solved}/10"
