@@ -8,7 +8,14 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from benchmark.launchers.local import Summary
+    from benchmark.resolved import ResolvedRun
+    from benchmark.runner import RunOptions
+    from benchmark.spec import Suite
+    from benchmark.store import SuiteRecord
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 EXIT_BROKEN_PIPE = 141
@@ -56,7 +63,26 @@ def _parser() -> argparse.ArgumentParser:
         "--version", action="version", version=f"skillbench {__version__}", help="print the version"
     )
     commands = parser.add_subparsers(metavar="COMMAND")
+    _add_run_command(commands)
+    _add_list_command(commands)
 
+    from benchmark.report.cli import add_report_command
+    from benchmark.skills_cli import add_skills_command
+    from benchmark.tasks.reskill.cli import add_dataset_command
+
+    add_report_command(commands)
+    from benchmark.status import add_status_command
+    from benchmark.verify import add_verify_command
+
+    add_status_command(commands)
+    add_verify_command(commands)
+    add_dataset_command(commands)
+    add_skills_command(commands)
+    return parser
+
+
+def _add_run_command(commands: Any) -> None:
+    """The `run` command and its flags."""
     run = commands.add_parser(
         "run",
         help="run every cell of a suite (resumably)",
@@ -124,6 +150,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.set_defaults(handler=_cmd_run)
 
+
+def _add_list_command(commands: Any) -> None:
+    """The `list` command and its flags."""
     show = commands.add_parser(
         "list",
         help="show registered algorithms (with config fields) and tasks (with metadata)",
@@ -140,27 +169,11 @@ def _parser() -> argparse.ArgumentParser:
     show.add_argument("--json", action="store_true", help="machine-readable output")
     show.set_defaults(handler=_cmd_list)
 
-    from benchmark.report.cli import add_report_command
-    from benchmark.skills_cli import add_skills_command
-    from benchmark.tasks.reskill.cli import add_dataset_command
-
-    add_report_command(commands)
-    from benchmark.status import add_status_command
-    from benchmark.verify import add_verify_command
-
-    add_status_command(commands)
-    add_verify_command(commands)
-    add_dataset_command(commands)
-    add_skills_command(commands)
-    return parser
-
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from benchmark.launchers.local import launch
     from benchmark.plan import expand
     from benchmark.runner import RunOptions
     from benchmark.spec import SuiteError, load_suite
-    from benchmark.store import RunFolder
 
     if args.workers is not None and args.workers < 1:
         print(f"--workers: expected a positive integer, got {args.workers}", file=sys.stderr)
@@ -177,17 +190,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     prepared = _prepare_results(results, suite, cells, args)
     if prepared is not None:
         return prepared
-    modified_left: list[str] = args.modified_left
     # absolute: pool workers and Ray nodes may not share this process's working directory
     options = RunOptions(suite.checkpoint.keep, args.artifacts.resolve())
     try:
-        if args.launcher == "ray":
-            from benchmark.launchers.display import Display
-            from benchmark.launchers.ray_launcher import launch_ray
-
-            summary = launch_ray(cells, results, options, Display(len(cells)))
-        else:
-            summary = launch(cells, results, workers=args.workers, options=options)
+        summary = _launch(cells, results, options, args)
     except KeyboardInterrupt:  # the second Ctrl-C: the runs were killed at once
         print(
             "\ninterrupted at once: each run's last checkpoint remains; run the same command "
@@ -203,6 +209,40 @@ def _cmd_run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_FAILED
+    return _report_launch(summary, cells, results, args.modified_left)
+
+
+def _launch(
+    cells: Sequence[ResolvedRun], results: Path, options: RunOptions, args: argparse.Namespace
+) -> Summary:
+    """Run the cells with the launcher `--launcher` names."""
+    from benchmark.launchers.local import launch
+
+    if args.launcher == "ray":
+        from benchmark.launchers.display import Display
+        from benchmark.launchers.ray_launcher import launch_ray
+
+        return launch_ray(cells, results, options, Display(len(cells)))
+    return launch(cells, results, workers=args.workers, options=options)
+
+
+def _report_launch(
+    summary: Summary, cells: Sequence[ResolvedRun], results: Path, modified_left: Sequence[str]
+) -> int:
+    """Print what a launch did; returns the exit code of `run`.
+
+    Args:
+        summary: the launch's summary.
+        cells: the cells of the suite.
+        results: the results folder.
+        modified_left: finished cells modified since they finished that were not rerun.
+
+    Returns:
+        EXIT_INTERRUPTED if the launch was interrupted, EXIT_FAILED if a cell failed or was
+        left modified, EXIT_OK otherwise.
+    """
+    from benchmark.store import RunFolder
+
     done = summary.count("done") + summary.count("skipped")
     interrupted = [r for _, r in summary.results if r.status == "interrupted"]
     not_started = sum(1 for r in interrupted if RunFolder(r.folder).status() == "pending")
@@ -229,12 +269,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return EXIT_FAILED if summary.failed or modified_left else EXIT_OK
 
 
-SUITE_HISTORY = "suite-history"
 REPLACED = "replaced"
 
 
 def _prepare_results(
-    results: Path, suite: Any, cells: Sequence[Any], args: argparse.Namespace
+    results: Path, suite: Suite, cells: Sequence[ResolvedRun], args: argparse.Namespace
 ) -> int | None:
     """Create the results folder and write its suite.json (None), or say why not (an exit code).
 
@@ -242,86 +281,100 @@ def _prepare_results(
     it; an earlier, different one is moved to suite-history/ first, never lost, and its runs stay
     on disk (`status` and the report name them). Another suite (by name) is refused without
     --replace-suite. Finished cells modified since they finished are moved to replaced/ and
-    rerun with --rerun-modified, and reported otherwise (`args.modified_left`)."""
+    rerun with --rerun-modified, and reported otherwise (`args.modified_left`).
+
+    Args:
+        results: the results folder.
+        suite: the validated suite.
+        cells: its cells.
+        args: the `run` command's arguments.
+
+    Returns:
+        None when the folder is ready; else the exit code (nothing was run).
+    """
     import datetime
 
-    from benchmark.artifacts import content_hash
-    from benchmark.store import RunFolder, read_json, write_json
+    from benchmark.store import SuiteCell, SuiteRecord
 
-    manifest = {
-        "suite": suite.model_dump(mode="json"),
-        "source": str(args.suite),
-        "set": args.set_values,
-        "cells": [
-            {
-                "folder": c.folder_name,
-                "run_id": c.run_id,
-                "algorithm": c.algorithm,
-                "task": c.task,
-                "seed": c.seed,
-                "variant": c.variant,
-            }
-            for c in cells
-        ],
-    }
-    path = results / "suite.json"
+    record = SuiteRecord(
+        suite=suite.model_dump(mode="json"),
+        source=str(args.suite),
+        set_values=list(args.set_values),
+        cells=[SuiteCell.of(c) for c in cells],
+    )
     stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
     args.modified_left = []
     try:
         results.mkdir(parents=True, exist_ok=True)
-        previous: Any = None
-        if path.exists():
-            try:
-                previous = read_json(path)
-            except ValueError:
-                previous = {"unreadable": True}
-        if isinstance(previous, dict):
-            old_name = (previous.get("suite") or {}).get("name")
-            if old_name not in (None, suite.name) and not args.replace_suite:
-                print(
-                    f"{results} holds the results of suite {old_name!r}, not {suite.name!r}: "
-                    "run it into another folder (--results), or pass --replace-suite (the "
-                    f"old suite.json is then kept in {SUITE_HISTORY}/, its runs stay on disk)",
-                    file=sys.stderr,
-                )
-                return EXIT_BAD_INPUT
-            same = {k: previous.get(k) for k in ("suite", "set", "cells")} == {
-                k: manifest[k] for k in ("suite", "set", "cells")
-            }
-            if not same:
-                kept = results / SUITE_HISTORY / f"{stamp}-{content_hash(previous, length=8)}.json"
-                kept.parent.mkdir(exist_ok=True)
-                os.replace(path, kept)
-                print(
-                    f"note: the suite differs from the one last run into {results}; that "
-                    f"suite.json is kept as {kept}, and its runs stay on disk (`status` lists "
-                    "them as not in the suite)",
-                    file=sys.stderr,
-                )
-        write_json(path, manifest)
-        for cell in cells:
-            run = RunFolder(cell.folder(results))
-            changed = run.modified_files()
-            if not changed:
-                continue
-            if args.rerun_modified:
-                aside = results / REPLACED / f"{cell.folder_name}-{stamp}"
-                aside.parent.mkdir(exist_ok=True)
-                os.replace(run.path, aside)
-                print(
-                    f"rerunning {cell.folder_name} (modified: {', '.join(changed)}; the old "
-                    f"folder is kept as {aside})",
-                    file=sys.stderr,
-                )
-            else:
-                args.modified_left.append(cell.folder_name)
+        if not _replace_record(results, record, stamp, args.replace_suite):
+            return EXIT_BAD_INPUT
+        record.write(results)
+        args.modified_left = _set_aside_modified(results, cells, stamp, args.rerun_modified)
     except OSError as error:
         print(f"cannot write the results folder {results}: {error}", file=sys.stderr)
         return EXIT_FAILED
     return None
 
 
-def _dry_run(cells: Sequence[Any], results: Path, args: argparse.Namespace) -> int:
+def _replace_record(results: Path, record: SuiteRecord, stamp: str, replace: bool) -> bool:
+    """Make way for `record` in a results folder: False if it holds another suite (by name) and
+    `replace` is not given; a different suite.json there is kept in its suite history."""
+    from benchmark.store import SUITE_HISTORY, SuiteRecord, SuiteRecordError, keep_in_history
+
+    try:
+        previous: SuiteRecord | None = SuiteRecord.read(results)
+    except FileNotFoundError:
+        return True
+    except SuiteRecordError:
+        previous = None  # unreadable: kept in the history all the same
+    old_name = previous.name if previous is not None else None
+    if old_name not in (None, record.name) and not replace:
+        print(
+            f"{results} holds the results of suite {old_name!r}, not {record.name!r}: "
+            "run it into another folder (--results), or pass --replace-suite (the "
+            f"old suite.json is then kept in {SUITE_HISTORY}/, its runs stay on disk)",
+            file=sys.stderr,
+        )
+        return False
+    if previous is None or not previous.same_plan(record):
+        kept = keep_in_history(results, stamp)
+        print(
+            f"note: the suite differs from the one last run into {results}; that "
+            f"suite.json is kept as {kept}, and its runs stay on disk (`status` lists "
+            "them as not in the suite)",
+            file=sys.stderr,
+        )
+    return True
+
+
+def _set_aside_modified(
+    results: Path, cells: Sequence[ResolvedRun], stamp: str, rerun: bool
+) -> list[str]:
+    """Finished cells whose files changed since they finished: with `rerun`, their folders are
+    moved to replaced/ (so that they run again) and none is returned; else their names."""
+    from benchmark.store import RunFolder
+
+    left = []
+    for cell in cells:
+        run = RunFolder(cell.folder(results))
+        changed = run.modified_files()
+        if not changed:
+            continue
+        if not rerun:
+            left.append(cell.folder_name)
+            continue
+        aside = results / REPLACED / f"{cell.folder_name}-{stamp}"
+        aside.parent.mkdir(exist_ok=True)
+        os.replace(run.path, aside)
+        print(
+            f"rerunning {cell.folder_name} (modified: {', '.join(changed)}; the old "
+            f"folder is kept as {aside})",
+            file=sys.stderr,
+        )
+    return left
+
+
+def _dry_run(cells: Sequence[ResolvedRun], results: Path, args: argparse.Namespace) -> int:
     """List the cells with their estimates and print the suite's cost (writes no results)."""
     from benchmark.artifacts import ArtifactStore
     from benchmark.cost import describe, estimate_suite, format_duration

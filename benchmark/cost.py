@@ -62,7 +62,7 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 
 from benchmark.artifacts import MANIFEST, ArtifactStore, content_hash
-from benchmark.plan import Cell
+from benchmark.resolved import ResolvedRun
 from benchmark.store import RunFolder, read_eval_rows, read_json
 
 PROBE_VERSION = "1"
@@ -206,12 +206,12 @@ class EnvClock(gym.Wrapper[Any, Any, Any, Any]):
             self.seconds += time.process_time() - start
 
 
-def probe_algorithm(resolved: Mapping[str, Any]) -> AlgorithmCost:
+def probe_algorithm(resolved: ResolvedRun) -> AlgorithmCost:
     """Time a cell's algorithm with a short probe on its task (see the module docstring), the
     env's own time left out.
 
     Args:
-        resolved: the cell's resolved config (`Cell.resolved`).
+        resolved: the cell's resolved run.
 
     Returns:
         The algorithm's core seconds per env step. Raises whatever the algorithm's construction
@@ -225,13 +225,13 @@ def probe_algorithm(resolved: Mapping[str, Any]) -> AlgorithmCost:
     from benchmark.tasks import get_task
 
     started = time.perf_counter()
-    task = get_task(resolved["task"])
-    entry = get_algorithm(resolved["algorithm"])
-    config = entry.config_class.model_validate(resolved["algorithm_config"])
+    task = get_task(resolved.task)
+    entry = get_algorithm(resolved.algorithm)
+    config = entry.config_class.model_validate(resolved.algorithm_config)
     hint = entry.cost_hint
     probe_config = hint.probe_config(config)
-    device = resolve_device(resolved["device"])
-    seed = int(resolved["seed"])
+    device = resolve_device(resolved.device)
+    seed = resolved.seed
     warmup = int(hint.warmup_env_steps(probe_config))
     steps = warmup + hint.probe_steps
     with one_torch_thread(), preserved_rng():
@@ -455,12 +455,12 @@ def process_start_seconds() -> float:
 
 
 # ---- the probe cache -----------------------------------------------------------------------
-def algorithm_key(resolved: Mapping[str, Any], env_shape: Mapping[str, Any]) -> dict[str, Any]:
+def algorithm_key(resolved: ResolvedRun, env_shape: Mapping[str, Any]) -> dict[str, Any]:
     """What determines an algorithm probe's result (its cache key): not the task itself, only
     what the algorithm sees of it.
 
     Args:
-        resolved: the cell's resolved config.
+        resolved: the cell's resolved run.
         env_shape: `env_shape(task)` of its task.
 
     Returns:
@@ -469,13 +469,13 @@ def algorithm_key(resolved: Mapping[str, Any], env_shape: Mapping[str, Any]) -> 
     """
     from algorithms.registry import get_algorithm
 
-    hint = get_algorithm(resolved["algorithm"]).cost_hint
+    hint = get_algorithm(resolved.algorithm).cost_hint
     return {
         "kind": "algorithm-cost",
         "version": PROBE_VERSION,
-        "algorithm": resolved["algorithm"],
-        "algorithm_config": resolved["algorithm_config"],
-        "device": resolved["device"],
+        "algorithm": resolved.algorithm,
+        "algorithm_config": resolved.algorithm_config,
+        "device": resolved.device,
         "env": dict(env_shape),
         "probe": {"overrides": dict(hint.probe_overrides), "steps": hint.probe_steps},
         "host": host_name(),
@@ -693,9 +693,9 @@ def run_probes(
 
 
 # ---- finished runs -------------------------------------------------------------------------
-def cost_key(resolved: Mapping[str, Any]) -> str:
-    """The hash of everything in a resolved config that changes a cell's cost."""
-    return content_hash({k: v for k, v in resolved.items() if k not in NON_RESULT_KEYS})
+def cost_key(resolved: ResolvedRun) -> str:
+    """The hash of everything in a resolved run that changes a cell's cost."""
+    return content_hash({k: v for k, v in resolved.dump().items() if k not in NON_RESULT_KEYS})
 
 
 def results_folders(results: Path) -> list[Path]:
@@ -726,14 +726,14 @@ def finished_run_seconds(folders: Sequence[Path]) -> dict[str, list[float]]:
             try:
                 done = read_json(run.done)
                 sessions = read_json(run.provenance)["sessions"]
-                resolved = run.read_config()
+                resolved = run.read_run()
             except (OSError, ValueError, KeyError, TypeError):
                 continue
             if not sessions or any(
                 s.get("host") != host or s.get("torch_threads") != 1 for s in sessions
             ):
                 continue
-            if "wall_time" in done and done.get("steps") == resolved.get("budget"):
+            if "wall_time" in done and done.get("steps") == resolved.budget:
                 measured[cost_key(resolved)].append(float(done["wall_time"]))
     return dict(measured)
 
@@ -762,7 +762,7 @@ class Build:
         return self.path.name
 
 
-def required_builds(cells: Sequence[Cell], store: ArtifactStore) -> list[Build]:
+def required_builds(cells: Sequence[ResolvedRun], store: ArtifactStore) -> list[Build]:
     """The datasets and skill models the cells need, in the order cells first need them (as the
     runner's `skill_artifact` finds them: a dataset, then the skill model trained on it).
 
@@ -787,7 +787,7 @@ def required_builds(cells: Sequence[Cell], store: ArtifactStore) -> list[Build]:
         if not entry.cls.needs_skills:
             continue
         task = get_task(cell.task)
-        config = entry.config_class.model_validate(cell.resolved["algorithm_config"])
+        config = entry.config_class.model_validate(cell.algorithm_config)
         selection = getattr(config, "skills", None)
         if task.data_family is None or not isinstance(selection, SkillSelection):
             continue  # the run fails at its start (the runner says why); nothing to build
@@ -906,7 +906,7 @@ def build_seconds(
 class CellEstimate:
     """One cell's predicted cost."""
 
-    cell: Cell
+    cell: ResolvedRun
     seconds: float | None
     """Predicted wall seconds of what is left of the cell on one core (None: unknown)."""
     source: str
@@ -1040,7 +1040,7 @@ def evaluation_count(budget: int, interval: int) -> int:
 
 
 def cell_seconds(
-    resolved: Mapping[str, Any],
+    resolved: ResolvedRun,
     rates: TrainingRates,
     warmup_steps: int,
     horizon: int,
@@ -1049,7 +1049,7 @@ def cell_seconds(
     """A cell's predicted wall seconds on one core from its probe's rates.
 
     Args:
-        resolved: the cell's resolved config.
+        resolved: the cell's resolved run.
         rates: its training probe's rates.
         warmup_steps: env steps of its config before the steady state (the registry's hint).
         horizon: the task's episode length (an evaluation episode's at most).
@@ -1058,9 +1058,9 @@ def cell_seconds(
     Returns:
         Seconds: setup, training, and the evaluations still to come.
     """
-    budget = int(resolved["budget"])
-    interval = int(resolved["eval"]["interval"])
-    episodes = int(resolved["eval"]["episodes"])
+    budget = resolved.budget
+    interval = resolved.eval.interval
+    episodes = resolved.eval.episodes
     warm = max(min(budget, warmup_steps) - from_step, 0)
     steady = budget - max(from_step, min(budget, warmup_steps))
     train = warm / rates.warmup_steps_per_s + steady / rates.steady_steps_per_s
@@ -1071,7 +1071,7 @@ def cell_seconds(
 
 
 def estimate_suite(
-    cells: Sequence[Cell],
+    cells: Sequence[ResolvedRun],
     results: Path,
     store: ArtifactStore,
     workers: int,
@@ -1133,17 +1133,17 @@ def estimate_suite(
     first_config: dict[str, str] = {}  # (algorithm, task shape) -> its first config's probe
     sibling_of: dict[str, str] = {}  # a variant config's probe -> the first config's
     for cell in todo:
-        if cost_key(cell.resolved) in measured:
+        if cost_key(cell) in measured:
             continue
         if cell.task not in shapes:
             shapes[cell.task] = env_shape(cell.task)
         family = content_hash([cell.algorithm, shapes[cell.task]])
         algorithm = need(
             "algorithm",
-            algorithm_key(cell.resolved, shapes[cell.task]),
-            (cell.resolved,),
+            algorithm_key(cell, shapes[cell.task]),
+            (cell,),
             f"{cell.algorithm} on {cell.task}"
-            + ("" if cell.variant == "base" else f" ({cell.variant})"),
+            + ("" if cell.variant_kind == "base" else f" ({cell.variant})"),
             optional=family in first_config,
         )
         first_config.setdefault(family, algorithm)
@@ -1189,10 +1189,10 @@ def estimate_suite(
             estimates.append(CellEstimate(cell, 0.0, "done", done=True))
             continue
         resume = _resume_step(cell.folder(results))
-        key = cost_key(cell.resolved)
+        key = cost_key(cell)
         if key in measured:
             runs = measured[key]
-            seconds = sum(runs) / len(runs) * (1 - resume / int(cell.resolved["budget"]))
+            seconds = sum(runs) / len(runs) * (1 - resume / cell.budget)
             source = f"{len(runs)} finished run" + ("s" if len(runs) > 1 else "")
             estimates.append(CellEstimate(cell, seconds, source, resume_step=resume))
             continue
@@ -1208,11 +1208,11 @@ def estimate_suite(
         cost = AlgorithmCost(**algorithm_cost)
         rates = TrainingRates.of(cost, float(env_rate["seconds"]))
         entry = get_algorithm(cell.algorithm)
-        config = entry.config_class.model_validate(cell.resolved["algorithm_config"])
+        config = entry.config_class.model_validate(cell.algorithm_config)
         if cell.task not in horizons:
             horizons[cell.task] = get_task(cell.task).horizon
         seconds = cell_seconds(
-            cell.resolved,
+            cell,
             rates,
             int(entry.cost_hint.warmup_env_steps(config)),
             horizons[cell.task],
@@ -1299,7 +1299,7 @@ def describe(estimate: SuiteEstimate, results: Path | None = None) -> str:
     )
     for algorithm, group in by_algorithm.items():
         left = [c for c in group if not c.done]
-        steps = sum(int(c.cell.resolved["budget"]) - c.resume_step for c in left)
+        steps = sum(c.cell.budget - c.resume_step for c in left)
         unknown = sum(1 for c in left if c.seconds is None)
         shown = format_duration(sum(c.seconds or 0.0 for c in left)) + (
             f" (+{unknown} ?)" if unknown else ""
@@ -1385,7 +1385,7 @@ class PlannedCell:
 
 
 def planned_work(
-    cells: Sequence[Cell], results: Path, store: ArtifactStore, workers: int
+    cells: Sequence[ResolvedRun], results: Path, store: ArtifactStore, workers: int
 ) -> list[PlannedCell]:
     """The cells to run with their predicted wall seconds (on an idle machine: the display
     corrects them by the measured speed), from cached probes and finished runs only (no probe
@@ -1408,10 +1408,7 @@ def planned_work(
             seconds[c.cell.folder_name] = None if c.seconds is None else c.seconds / share
     except Exception:  # an estimate must never stop a launch
         seconds = {}
-    return [
-        PlannedCell(c.folder_name, int(c.resolved["budget"]), seconds.get(c.folder_name))
-        for c in cells
-    ]
+    return [PlannedCell(c.folder_name, c.budget, seconds.get(c.folder_name)) for c in cells]
 
 
 @dataclass(frozen=True)

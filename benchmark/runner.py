@@ -3,7 +3,7 @@
 The runner knows nothing about any one algorithm. It builds the task's envs and the algorithm from
 the resolved config, hooks evaluation, checkpoints and the training-episode log into the training
 env (see `benchmark.context`), and writes the run folder (`benchmark.store`). Launchers call
-`run_cell` in whatever process they like; it only needs the resolved config and a folder.
+`run_cell` in whatever process they like; it only needs the resolved run and a folder.
 """
 
 from __future__ import annotations
@@ -22,11 +22,19 @@ import torch
 from algorithms.base import Algorithm, AlgorithmConfig
 from algorithms.registry import get_algorithm
 from benchmark import provenance
-from benchmark.artifacts import ArtifactStore, content_hash
+from benchmark.artifacts import ArtifactStore
 from benchmark.context import BudgetEnv, RunContext
 from benchmark.evaluation import evaluate
+from benchmark.resolved import ResolvedRun
 from benchmark.seeding import get_rng_states, seed_everything, set_rng_states
-from benchmark.store import EPISODE_COLUMNS, EpisodeLog, RunFolder, read_json, write_json
+from benchmark.store import (
+    EPISODE_COLUMNS,
+    EpisodeLog,
+    NotARun,
+    RunFolder,
+    read_json,
+    write_json,
+)
 from benchmark.tasks import TaskSpec, get_task
 
 ProgressFn = Callable[[Mapping[str, Any]], None]
@@ -48,7 +56,7 @@ class RunResult:
 
 @dataclass(frozen=True)
 class RunOptions:
-    """How to run a cell, beyond its resolved config (none of it changes the results)."""
+    """How to run a cell, beyond its resolved run (none of it changes the results)."""
 
     keep_checkpoint: bool = False
     """Keep the last checkpoint after the run finishes (it holds the replay buffer: large)."""
@@ -65,25 +73,36 @@ def resolve_device(name: str) -> torch.device:
 
 
 def run_cell(
-    resolved: Mapping[str, Any],
+    resolved: ResolvedRun,
     folder: Path,
     *,
     progress: ProgressFn | None = None,
     should_stop: Callable[[], bool] = lambda: False,
     options: RunOptions = RunOptions(),
 ) -> RunResult:
-    """Run (or resume, or skip) the cell described by `resolved` in `folder`."""
+    """Run (or resume, or skip) a cell in its folder.
+
+    Args:
+        resolved: the cell's resolved run.
+        folder: its run folder (created if need be; one holding another run is refused).
+        progress: called with progress messages (`{"event": "progress", "steps": ...}`).
+        should_stop: asked at every episode start; True checkpoints the run and stops it.
+        options: how to run it (`RunOptions`).
+
+    Returns:
+        What happened: done, skipped (done already), failed (with the reason) or interrupted.
+    """
     run = RunFolder(folder)
     if run.is_done():
         return RunResult(run.path, "skipped")
     run.path.mkdir(parents=True, exist_ok=True)
     if run.config.exists():
-        if run.read_config() != dict(resolved):
+        if _stored_run(run) != resolved:
             raise RuntimeError(
                 f"{run.config} holds a different config than this cell; not touching it"
             )
     else:
-        run.write_config(resolved)
+        run.write_run(resolved)
     session = _Session(resolved, run, progress, should_stop, options.artifacts)
     try:
         session.execute(options.keep_checkpoint)
@@ -96,12 +115,20 @@ def run_cell(
     return RunResult(run.path, "done", session.steps)
 
 
+def _stored_run(run: RunFolder) -> ResolvedRun | None:
+    """The run a folder's config.yaml holds (None: it holds no resolved run)."""
+    try:
+        return run.read_run()
+    except NotARun:
+        return None
+
+
 class _Session:
     """One attempt at a run: from scratch or from the run's last checkpoint."""
 
     def __init__(
         self,
-        resolved: Mapping[str, Any],
+        resolved: ResolvedRun,
         run: RunFolder,
         progress: ProgressFn | None,
         should_stop: Callable[[], bool],
@@ -112,11 +139,11 @@ class _Session:
         self.run = run
         self.progress = progress
         self.should_stop = should_stop
-        self.seed = int(resolved["seed"])
-        self.budget = int(resolved["budget"])
-        self.eval_interval = int(resolved["eval"]["interval"])
-        self.eval_episodes = int(resolved["eval"]["episodes"])
-        self.checkpoint_interval = int(resolved["checkpoint_interval"])
+        self.seed = resolved.seed
+        self.budget = resolved.budget
+        self.eval_interval = resolved.eval.interval
+        self.eval_episodes = resolved.eval.episodes
+        self.checkpoint_interval = resolved.checkpoint_interval
         self.evals: list[dict[str, float]] = []
         self.elapsed_before = 0.0  # wall time of earlier sessions of this run
         self.last_checkpoint_step = 0
@@ -142,30 +169,14 @@ class _Session:
     # -- the run ------------------------------------------------------------------------------
 
     def execute(self, keep_checkpoint: bool) -> None:
-        resolved = self.resolved
-        task = get_task(resolved["task"])
-        entry = get_algorithm(resolved["algorithm"])
-        config = entry.config_class.model_validate(resolved["algorithm_config"])
-        device = resolve_device(resolved["device"])
-        run_id = content_hash(dict(resolved), length=12)
-
-        seed_everything(self.seed)
-        self.env = BudgetEnv(task.make_env(), self.budget, self.seed)
-        self.eval_env = task.make_env()
-        obs_space, act_space = self.env.observation_space, self.env.action_space
-        if not (isinstance(obs_space, gym.spaces.Box) and isinstance(act_space, gym.spaces.Box)):
-            raise TypeError(
-                f"task {task.name!r} must have Box spaces, has {obs_space}, {act_space}"
-            )
-        if entry.cls.needs_skills:
-            skills = self._skill_model(task, config, device)
-            self.algo = entry.cls(config, obs_space, act_space, self.seed, device, skills=skills)
-        else:
-            self.algo = entry.cls(config, obs_space, act_space, self.seed, device)
+        """Build the run, restore its checkpoint if it has one, train to the budget, finish."""
+        device = resolve_device(self.resolved.device)
+        self._build(device)
+        assert self.env is not None and self.algo is not None
         checkpoint = self.run.load_checkpoint()
         if checkpoint is not None:
             self._restore(checkpoint)
-        self._record_provenance(provenance.collect(self.seed, run_id, str(device)))
+        self._record_provenance(provenance.collect(self.seed, self.resolved.run_id, str(device)))
         self._open_logs(
             purge_step=self.steps if checkpoint is not None else None,
             keep_episodes=self.env.episodes if checkpoint is not None else None,
@@ -186,6 +197,30 @@ class _Session:
             self._write_episode()  # the last episode, if it ended at the budget
         finally:
             self._close_logs()
+        self._finish(keep_checkpoint)
+
+    def _build(self, device: torch.device) -> None:
+        """Seed everything, then make the training and eval envs and the algorithm."""
+        task = get_task(self.resolved.task)
+        entry = get_algorithm(self.resolved.algorithm)
+        config = entry.config_class.model_validate(self.resolved.algorithm_config)
+        seed_everything(self.seed)
+        self.env = BudgetEnv(task.make_env(), self.budget, self.seed)
+        self.eval_env = task.make_env()
+        obs_space, act_space = self.env.observation_space, self.env.action_space
+        if not (isinstance(obs_space, gym.spaces.Box) and isinstance(act_space, gym.spaces.Box)):
+            raise TypeError(
+                f"task {task.name!r} must have Box spaces, has {obs_space}, {act_space}"
+            )
+        if entry.cls.needs_skills:
+            skills = self._skill_model(task, config, device)
+            self.algo = entry.cls(config, obs_space, act_space, self.seed, device, skills=skills)
+        else:
+            self.algo = entry.cls(config, obs_space, act_space, self.seed, device)
+
+    def _finish(self, keep_checkpoint: bool) -> None:
+        """Write done.json (with the checksums of the run's files); drop the checkpoint."""
+        assert self.env is not None
         last = self.evals[-1]
         self.run.mark_done(
             {

@@ -24,26 +24,17 @@ raises `SuiteError` listing each problem as `file: key.path: what was expected`.
 from __future__ import annotations
 
 import difflib
-import itertools
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-import numpy as np
 import yaml
-from pydantic import (
-    BaseModel,
-    ConfigDict,
-    Field,
-    ValidationError,
-    field_validator,
-    model_validator,
-)
+from pydantic import BaseModel, Field, ValidationError, field_validator
 
 from algorithms.registry import get_algorithm
 from benchmark.registry import UnknownNameError
 from benchmark.tasks import get_task
+from benchmark.variants import SchemaModel, Variant, variant_points
 
 
 class SuiteError(ValueError):
@@ -66,76 +57,19 @@ class SuiteError(ValueError):
         super().__init__("\n".join(lines))
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True, frozen=True)
-
-
-class EvalSettings(_Strict):
+class EvalSettings(SchemaModel):
     interval: Annotated[int, Field(gt=0)]
     """Evaluate every this many env steps (and at step 0 and at the end of the budget)."""
     episodes: Annotated[int, Field(gt=0)] = 10
     """Episodes of the deterministic policy per evaluation, on separately seeded eval envs."""
 
 
-class CheckpointSettings(_Strict):
+class CheckpointSettings(SchemaModel):
     interval: Annotated[int, Field(gt=0)] | None = None
     """Checkpoint at the first episode start at least this many env steps after the last one
     (default: the eval interval)."""
     keep: bool = False
     """Keep the last checkpoint after a run finishes (it holds the replay buffer: large)."""
-
-
-class Choice(_Strict):
-    choice: Annotated[list[Any], Field(min_length=1)]
-
-
-class Uniform(_Strict):
-    uniform: tuple[float, float]
-
-
-class LogUniform(_Strict):
-    log_uniform: tuple[Annotated[float, Field(gt=0)], Annotated[float, Field(gt=0)]]
-
-
-class IntUniform(_Strict):
-    int_uniform: tuple[int, int]
-    """Inclusive bounds."""
-
-
-Distribution = Choice | Uniform | LogUniform | IntUniform
-
-
-class RandomSearch(_Strict):
-    samples: Annotated[int, Field(gt=0)]
-    """How many configurations to draw."""
-    seed: int = 0
-    """Seed of the draw: the same seed gives the same configurations."""
-    space: Annotated[dict[str, Distribution], Field(min_length=1)]
-    """Hyperparameter -> distribution ({choice: [..]}, {uniform: [lo, hi]}, {log_uniform: [lo, hi]},
-    {int_uniform: [lo, hi]})."""
-
-
-class Variant(_Strict):
-    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
-    """Label of the variant in results and reports."""
-    algorithms: list[str] | None = None
-    """Algorithms it applies to (default: all of the suite's)."""
-    overrides: dict[str, Any] | None = None
-    """A named ablation: one set of config overrides."""
-    grid: dict[str, Annotated[list[Any], Field(min_length=1)]] | None = None
-    """A grid sweep: every combination of these values."""
-    random: RandomSearch | None = None
-    """A random sweep: seeded draws from these distributions."""
-
-    @model_validator(mode="after")
-    def _exactly_one_kind(self) -> Variant:
-        given = [k for k in ("overrides", "grid", "random") if getattr(self, k) is not None]
-        if len(given) != 1:
-            raise ValueError(
-                "a variant needs exactly one of 'overrides', 'grid' or 'random'"
-                + (f" (got {', '.join(given)})" if given else "")
-            )
-        return self
 
 
 MAX_SEED = 2**32 - 1
@@ -144,7 +78,7 @@ MAX_SEEDS = 10_000
 """The largest seed count `seeds: N` may give (a typo like `seeds: 1000000` is not a plan)."""
 
 
-class Suite(_Strict):
+class Suite(SchemaModel):
     name: Annotated[
         str, Field(min_length=1, max_length=100, pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
     ]
@@ -162,7 +96,7 @@ class Suite(_Strict):
     """Env steps per run."""
     eval: EvalSettings
     checkpoint: CheckpointSettings = CheckpointSettings()
-    variants: list[Variant] = []
+    variants: list[Variant] = Field(default_factory=list)
     include_base: bool = True
     """Also run each algorithm without any variant (the base of every ablation)."""
     device: Literal["cpu", "cuda", "auto"] = "cpu"
@@ -476,6 +410,26 @@ def _model_in(annotation: Any) -> type[BaseModel] | None:
 
 
 def _check_names_and_overrides(suite: Suite) -> list[tuple[str, str]]:
+    """Every problem of a schema-valid suite, in the order a reader meets them in the file."""
+    problems = _check_tasks(suite)
+    if len(set(suite.seeds)) != len(suite.seeds):
+        problems.append(("seeds", "seeds must be distinct"))
+    algorithm_problems, known = _check_algorithms(suite)
+    problems += algorithm_problems
+    for i, variant in enumerate(suite.variants):
+        problems += _check_variant(suite, i, variant, known)
+    if suite.device == "cuda":
+        import torch
+
+        if not torch.cuda.is_available():
+            problems.append(("device", "'cuda' asked for, but torch sees no CUDA device here"))
+    if not suite.include_base and not suite.variants:
+        problems.append(("include_base", "false with no variants leaves nothing to run"))
+    return problems
+
+
+def _check_tasks(suite: Suite) -> list[tuple[str, str]]:
+    """Unknown tasks, an eval interval past the budget, and skill users on tasks without data."""
     problems: list[tuple[str, str]] = []
     for i, task in enumerate(suite.tasks):
         problems += _check_task(i, task)
@@ -499,8 +453,12 @@ def _check_names_and_overrides(suite: Suite) -> list[tuple[str, str]]:
                     "family to extract them from",
                 )
             )
-    if len(set(suite.seeds)) != len(suite.seeds):
-        problems.append(("seeds", "seeds must be distinct"))
+    return problems
+
+
+def _check_algorithms(suite: Suite) -> tuple[list[tuple[str, str]], list[str]]:
+    """Unknown algorithms and bad suite overrides; also the algorithms that are known."""
+    problems: list[tuple[str, str]] = []
     known: list[str] = []
     for name, overrides in suite.algorithms.items():
         try:
@@ -510,41 +468,36 @@ def _check_names_and_overrides(suite: Suite) -> list[tuple[str, str]]:
             continue
         known.append(name)
         problems += check_overrides(name, overrides, f"algorithms.{name}")
-    names = [v.name for v in suite.variants]
-    for i, variant in enumerate(suite.variants):
-        where = f"variants[{i}]"
-        if names.count(variant.name) > 1:
-            problems.append((f"{where}.name", f"variant name {variant.name!r} is used twice"))
-        targets = variant.algorithms if variant.algorithms is not None else list(suite.algorithms)
-        if not targets:
-            problems.append((f"{where}.algorithms", "an empty list applies the variant to nothing"))
-        for j, algo in enumerate(targets):
-            if algo not in suite.algorithms:
-                close = difflib.get_close_matches(algo, list(suite.algorithms), n=3, cutoff=0.5)
-                problems.append(
-                    (
-                        f"{where}.algorithms[{j}]",
-                        f"{algo!r} is not one of this suite's algorithms{did_you_mean(close)}",
-                    )
-                )
-        for algo in (t for t in targets if t in known):
-            base = suite.algorithms[algo]
-            for label, values in variant_points(variant):
-                problems += check_overrides(
-                    algo, {**base, **values}, f"{where}.{_variant_kind(variant)}", label
-                )
-    if suite.device == "cuda":
-        import torch
+    return problems, known
 
-        if not torch.cuda.is_available():
-            problems.append(("device", "'cuda' asked for, but torch sees no CUDA device here"))
-    if not suite.include_base and not suite.variants:
-        problems.append(("include_base", "false with no variants leaves nothing to run"))
+
+def _check_variant(
+    suite: Suite, i: int, variant: Variant, known: Sequence[str]
+) -> list[tuple[str, str]]:
+    """A variant's problems: a reused name, algorithms not in the suite, bad overrides."""
+    problems: list[tuple[str, str]] = []
+    where = f"variants[{i}]"
+    if [v.name for v in suite.variants].count(variant.name) > 1:
+        problems.append((f"{where}.name", f"variant name {variant.name!r} is used twice"))
+    targets = variant.algorithms if variant.algorithms is not None else list(suite.algorithms)
+    if not targets:
+        problems.append((f"{where}.algorithms", "an empty list applies the variant to nothing"))
+    for j, algo in enumerate(targets):
+        if algo not in suite.algorithms:
+            close = difflib.get_close_matches(algo, list(suite.algorithms), n=3, cutoff=0.5)
+            problems.append(
+                (
+                    f"{where}.algorithms[{j}]",
+                    f"{algo!r} is not one of this suite's algorithms{did_you_mean(close)}",
+                )
+            )
+    for algo in (t for t in targets if t in known):
+        base = suite.algorithms[algo]
+        for label, values in variant_points(variant):
+            problems += check_overrides(
+                algo, {**base, **values}, f"{where}.{variant.points_key}", label
+            )
     return problems
-
-
-def _variant_kind(variant: Variant) -> str:
-    return "overrides" if variant.overrides is not None else "grid" if variant.grid else "random"
 
 
 def _needs_skills(algorithm: str) -> bool:
@@ -600,46 +553,3 @@ def check_overrides(
     except ValueError as error:
         return [(where, f"{error}{suffix}")]
     return []
-
-
-# ----------------------------------------------------------------------------------------------
-# Variant expansion (used by the plan and by validation)
-
-
-def variant_points(variant: Variant) -> list[tuple[str, dict[str, Any]]]:
-    """(label, overrides) for each configuration a variant stands for."""
-    if variant.overrides is not None:
-        return [(variant.name, dict(variant.overrides))]
-    if variant.grid is not None:
-        keys = list(variant.grid)
-        points = []
-        for values in itertools.product(*(variant.grid[k] for k in keys)):
-            point = dict(zip(keys, values, strict=True))
-            points.append((f"{variant.name}[{_label(point)}]", point))
-        return points
-    assert variant.random is not None
-    rng = np.random.default_rng(variant.random.seed)
-    points = []
-    for _ in range(variant.random.samples):
-        point = {key: _draw(dist, rng) for key, dist in variant.random.space.items()}
-        points.append((f"{variant.name}[{_label(point)}]", point))
-    return points
-
-
-def _draw(dist: Distribution, rng: np.random.Generator) -> Any:
-    if isinstance(dist, Choice):
-        return dist.choice[int(rng.integers(len(dist.choice)))]
-    if isinstance(dist, Uniform):
-        return float(rng.uniform(*dist.uniform))
-    if isinstance(dist, LogUniform):
-        low, high = dist.log_uniform
-        return float(math.exp(rng.uniform(math.log(low), math.log(high))))
-    low, high = dist.int_uniform
-    return int(rng.integers(low, high + 1))
-
-
-def _label(point: Mapping[str, Any]) -> str:
-    def show(v: Any) -> str:
-        return f"{v:.4g}" if isinstance(v, float) else str(v)
-
-    return ",".join(f"{k}={show(v)}" for k, v in point.items())

@@ -26,7 +26,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from benchmark.store import RunFolder, read_json
+from benchmark.store import RunFolder, SuiteRecord, SuiteRecordError, read_json
 
 RUNNING_WINDOW_S = 120.0
 """A run folder written to within this many seconds counts as running."""
@@ -59,18 +59,23 @@ class CellStatus:
     in_suite: bool = True
 
 
-def read_suite_manifest(results: Path) -> dict[str, Any]:
-    """suite.json of a results folder, or StatusError saying what is wrong."""
-    manifest = Path(results) / "suite.json"
-    if not manifest.is_file():
-        raise StatusError(f"{results}: no suite.json here (not a results folder from `run`)")
+def read_suite_record(results: Path) -> SuiteRecord:
+    """The suite.json of a results folder.
+
+    Args:
+        results: the results folder.
+
+    Returns:
+        Its record; raises StatusError saying what is wrong if it has none.
+    """
     try:
-        data = read_json(manifest)
-    except (OSError, ValueError) as error:
-        raise StatusError(f"{manifest}: cannot be read ({error})") from None
-    if not isinstance(data, dict) or not isinstance(data.get("cells"), list):
-        raise StatusError(f"{manifest}: no list of cells in it")
-    return data
+        return SuiteRecord.read(results)
+    except FileNotFoundError:
+        raise StatusError(
+            f"{results}: no suite.json here (not a results folder from `run`)"
+        ) from None
+    except SuiteRecordError as error:
+        raise StatusError(f"{Path(results) / 'suite.json'}: {error}") from None
 
 
 def _last_eval(path: Path) -> dict[str, str] | None:
@@ -102,17 +107,16 @@ def cell_status(folder: Path, now: float | None = None) -> CellStatus:
     out = CellStatus(folder.name, "missing")
     if not folder.is_dir():
         return out
-    try:
+    try:  # as much as config.yaml tells, whatever its layout
         config = run.read_config() if run.config.is_file() else {}
-    except (OSError, ValueError, TypeError):
+    except (OSError, ValueError):
         config = {}
-    if isinstance(config, dict):
-        out.algorithm = str(config.get("algorithm", ""))
-        out.task = str(config.get("task", ""))
-        out.variant = str(config.get("variant", ""))
-        seed, budget = config.get("seed"), config.get("budget")
-        out.seed = seed if isinstance(seed, int) else None
-        out.budget = budget if isinstance(budget, int) else None
+    out.algorithm = str(config.get("algorithm", ""))
+    out.task = str(config.get("task", ""))
+    out.variant = str(config.get("variant", ""))
+    seed, budget = config.get("seed"), config.get("budget")
+    out.seed = seed if isinstance(seed, int) else None
+    out.budget = budget if isinstance(budget, int) else None
     last = _last_eval(run.evals) if run.evals.is_file() else None
     if last is not None:
         step = _number(last.get("step"))
@@ -139,21 +143,19 @@ def cell_status(folder: Path, now: float | None = None) -> CellStatus:
 def results_status(results: Path) -> list[CellStatus]:
     """Every cell suite.json lists, then every run folder on disk that it does not list."""
     results = Path(results)
-    manifest = read_suite_manifest(results)
+    record = read_suite_record(results)
     now = time.time()
     cells: list[CellStatus] = []
     listed: set[str] = set()
-    for entry in manifest["cells"]:
-        if not isinstance(entry, dict) or not isinstance(entry.get("folder"), str):
-            continue
-        name = Path(entry["folder"]).name
+    for entry in record.cells:
+        name = Path(entry.folder).name
         listed.add(name)
         status = cell_status(results / name, now)
-        status.algorithm = status.algorithm or str(entry.get("algorithm", ""))
-        status.task = status.task or str(entry.get("task", ""))
-        status.variant = status.variant or str(entry.get("variant", ""))
-        if status.seed is None and isinstance(entry.get("seed"), int):
-            status.seed = entry["seed"]
+        status.algorithm = status.algorithm or entry.algorithm
+        status.task = status.task or entry.task
+        status.variant = status.variant or entry.variant
+        if status.seed is None:
+            status.seed = entry.seed
         cells.append(status)
     for folder in sorted(p for p in results.iterdir() if p.is_dir() and p.name not in listed):
         if (folder / "config.yaml").is_file():

@@ -1,7 +1,11 @@
 """The results store: one folder per run, every write atomic (write a temp file, then rename).
 
+    results/<suite>/
+        suite.json         the suite last run into the folder and its cells (`SuiteRecord`)
+        suite-history/     earlier, different suite.json files (`keep_in_history`)
     results/<suite>/<run-dir>/
-        config.yaml        the resolved cell: algorithm and full config, task, seed, budget, eval
+        config.yaml        the resolved run (`benchmark.resolved.ResolvedRun`): algorithm and full
+                           config, task, seed, budget, eval
         provenance.json    git SHA and dirty flag, versions, Python, platform, seeds, config hash
         evals.csv          step,return,return_std,success,episode_length,wall_time (a row per eval)
         episodes.csv       step,episode,return,length,success[,extras] (a row per training episode)
@@ -18,6 +22,7 @@ within a directory on POSIX filesystems, NFS included).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import hashlib
 import io
 import json
@@ -25,10 +30,16 @@ import os
 import shutil
 import tempfile
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
+
+from benchmark.variants import BASE_VARIANT, VariantKind, variant_kind
+
+if TYPE_CHECKING:
+    from benchmark.resolved import ResolvedRun
 
 EVAL_COLUMNS = ("step", "return", "return_std", "success", "episode_length", "wall_time")
 EPISODE_COLUMNS = ("step", "episode", "return", "length", "success")
@@ -40,6 +51,10 @@ CHECKSUMMED = ("config.yaml", "provenance.json", "evals.csv", "episodes.csv")
 
 class CorruptCheckpoint(RuntimeError):
     """A checkpoint file whose content does not match the hash in its header."""
+
+
+class NotARun(ValueError):
+    """A config.yaml that is YAML but holds no resolved run (`benchmark.resolved`)."""
 
 
 def file_sha256(path: Path) -> str:
@@ -231,11 +246,45 @@ class RunFolder:
     def is_done(self) -> bool:
         return self.done.exists()
 
-    def write_config(self, resolved: Mapping[str, Any]) -> None:
-        atomic_write_text(self.config, yaml.safe_dump(dict(resolved), sort_keys=False))
+    def write_run(self, run: ResolvedRun) -> None:
+        """Write config.yaml: the run's dump, in its field order.
+
+        Args:
+            run: the resolved run this folder holds.
+        """
+        atomic_write_text(self.config, yaml.safe_dump(run.dump(), sort_keys=False))
 
     def read_config(self) -> dict[str, Any]:
-        return dict(yaml.safe_load(self.config.read_text()))
+        """config.yaml as the plain mapping it holds, for readers that take what they can from
+        any config (of an older layout, or a partial one): the report and `status`.
+
+        Returns:
+            The mapping. Raises OSError if the file cannot be read, yaml.YAMLError if it is not
+            YAML, and `NotARun` if it holds no mapping.
+        """
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # the C parser where there is one
+        value = yaml.load(self.config.read_text(), Loader=loader)
+        if not isinstance(value, dict):
+            raise NotARun(f"{self.config} holds no mapping")
+        return value
+
+    def read_run(self) -> ResolvedRun:
+        """The resolved run config.yaml holds.
+
+        Returns:
+            The run, as `write_run` wrote it. Raises what `read_config` raises, and `NotARun` if
+            the mapping is not a resolved run.
+        """
+        # imported here: benchmark.resolved hashes with benchmark.artifacts, which writes with
+        # this module's atomic writes
+        from pydantic import ValidationError
+
+        from benchmark.resolved import ResolvedRun
+
+        try:
+            return ResolvedRun.model_validate(self.read_config())
+        except ValidationError as error:
+            raise NotARun(f"{self.config} does not hold a resolved run: {error}") from None
 
     def write_evals(self, rows: Sequence[Mapping[str, float]]) -> None:
         atomic_write_text(self.evals, format_eval_rows(rows))
@@ -336,3 +385,157 @@ class RunFolder:
         if self.checkpoint.exists() or self.evals.exists():
             return "interrupted"
         return "pending"
+
+
+# ---- suite.json: the suite a results folder holds ----------------------------------------------
+
+SUITE_RECORD = "suite.json"
+SUITE_HISTORY = "suite-history"
+"""Where earlier, different suite.json files of a results folder are kept."""
+
+
+class SuiteRecordError(ValueError):
+    """A suite.json that cannot be read, or does not hold a suite record."""
+
+
+@dataclass(frozen=True)
+class SuiteCell:
+    """A cell as suite.json lists it: its folder and what it runs."""
+
+    folder: str
+    """The run folder's name (`ResolvedRun.folder_name`)."""
+    run_id: str
+    algorithm: str
+    task: str
+    seed: int | None
+    """None only in a suite.json that lacks it (not one `run` wrote)."""
+    variant: str
+    """The variant label (`benchmark.variants`)."""
+
+    @classmethod
+    def of(cls, run: ResolvedRun) -> SuiteCell:
+        """The entry of a planned run."""
+        return cls(run.folder_name, run.run_id, run.algorithm, run.task, run.seed, run.variant)
+
+    @property
+    def variant_kind(self) -> VariantKind:
+        """'base', 'ablation' or 'sweep'."""
+        return variant_kind(self.variant)
+
+
+@dataclass(frozen=True)
+class SuiteRecord:
+    """suite.json: the suite last run into a results folder, how it was given, and its cells."""
+
+    suite: dict[str, Any]
+    """The validated suite, dumped as JSON (`benchmark.spec.Suite`)."""
+    source: str
+    """The suite file it was read from."""
+    set_values: list[str]
+    """The `--set KEY=VALUE` overrides it was run with."""
+    cells: list[SuiteCell]
+
+    @property
+    def name(self) -> str | None:
+        """The suite's name (None in a record without one)."""
+        name = self.suite.get("name")
+        return None if name is None else str(name)
+
+    def same_plan(self, other: SuiteRecord) -> bool:
+        """Whether two records plan the same runs (the same suite, overrides and cells)."""
+        return (self.suite, self.set_values, self.cells) == (
+            other.suite,
+            other.set_values,
+            other.cells,
+        )
+
+    def dump(self) -> dict[str, Any]:
+        """The JSON value of suite.json."""
+        return {
+            "suite": self.suite,
+            "source": self.source,
+            "set": list(self.set_values),
+            "cells": [dataclasses.asdict(cell) for cell in self.cells],
+        }
+
+    @classmethod
+    def parse(cls, data: Any) -> SuiteRecord:
+        """The record a suite.json value holds; entries without a folder name are left out.
+
+        Args:
+            data: the parsed JSON of a suite.json.
+
+        Returns:
+            The record. Raises SuiteRecordError if `data` holds no list of cells.
+        """
+        if not isinstance(data, dict) or not isinstance(data.get("cells"), list):
+            raise SuiteRecordError("no list of cells in it")
+        suite = data.get("suite") or {}
+        if not isinstance(suite, dict):
+            raise SuiteRecordError("its suite is not a mapping")
+        cells = [_suite_cell(e) for e in data["cells"] if _names_folder(e)]
+        set_values = [str(s) for s in data.get("set") or []]
+        return cls(dict(suite), str(data.get("source", "")), set_values, cells)
+
+    def write(self, results: Path) -> None:
+        """Write `results/suite.json` (atomically)."""
+        write_json(Path(results) / SUITE_RECORD, self.dump())
+
+    @classmethod
+    def read(cls, results: Path) -> SuiteRecord:
+        """The record of a results folder.
+
+        Args:
+            results: the results folder.
+
+        Returns:
+            Its record. Raises FileNotFoundError if it has no suite.json, and SuiteRecordError
+            (saying why) if that cannot be read or holds no record.
+        """
+        path = Path(results) / SUITE_RECORD
+        if not path.is_file():
+            raise FileNotFoundError(path)
+        try:
+            data = read_json(path)
+        except (OSError, ValueError) as error:
+            raise SuiteRecordError(f"cannot be read ({error})") from None
+        return cls.parse(data)
+
+
+def _names_folder(entry: Any) -> bool:
+    return isinstance(entry, dict) and isinstance(entry.get("folder"), str)
+
+
+def _suite_cell(entry: Mapping[str, Any]) -> SuiteCell:
+    seed = entry.get("seed")
+    return SuiteCell(
+        folder=entry["folder"],
+        run_id=str(entry.get("run_id", "")),
+        algorithm=str(entry.get("algorithm", "")),
+        task=str(entry.get("task", "")),
+        seed=seed if isinstance(seed, int) and not isinstance(seed, bool) else None,
+        variant=str(entry.get("variant", BASE_VARIANT)),
+    )
+
+
+def keep_in_history(results: Path, stamp: str) -> Path:
+    """Move a results folder's suite.json into its suite history.
+
+    Args:
+        results: the results folder (it has a suite.json).
+        stamp: the time of the move, e.g. `20250101T120000Z`.
+
+    Returns:
+        Where it was kept: `suite-history/<stamp>-<hash of its JSON>.json`.
+    """
+    from benchmark.artifacts import content_hash  # here: benchmark.artifacts imports this module
+
+    path = Path(results) / SUITE_RECORD
+    try:
+        value = read_json(path)
+    except ValueError:
+        value = {"unreadable": True}
+    kept = Path(results) / SUITE_HISTORY / f"{stamp}-{content_hash(value, length=8)}.json"
+    kept.parent.mkdir(exist_ok=True)
+    os.replace(path, kept)
+    return kept

@@ -28,7 +28,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from benchmark.status import StatusError, read_suite_manifest
+from benchmark.status import StatusError, read_suite_record
 from benchmark.store import EVAL_COLUMNS, RunFolder, read_eval_rows, read_json, write_json
 
 AUDIT_FILE = "verify.json"
@@ -94,14 +94,8 @@ def compare_provenance(recorded: Mapping[str, Any], current: Mapping[str, Any]) 
 
 def finished_cells(results: Path) -> list[str]:
     """Folder names of the finished cells suite.json lists."""
-    manifest = read_suite_manifest(results)
-    names = []
-    for entry in manifest["cells"]:
-        if isinstance(entry, dict) and isinstance(entry.get("folder"), str):
-            name = Path(entry["folder"]).name
-            if RunFolder(results / name).is_done():
-                names.append(name)
-    return names
+    names = [Path(entry.folder).name for entry in read_suite_record(results).cells]
+    return [name for name in names if RunFolder(results / name).is_done()]
 
 
 def verify_cell(
@@ -117,7 +111,7 @@ def verify_cell(
         verdict.differences.append(
             f"modified after it finished (checksums in done.json): {', '.join(modified)}"
         )
-    resolved = run.read_config()
+    resolved = run.read_run()
     reached = {"steps": 0}
 
     def progress(message: Mapping[str, Any]) -> None:

@@ -35,7 +35,9 @@ from benchmark.cost import (
     probe_env,
 )
 from benchmark.plan import expand
+from benchmark.resolved import ResolvedRun, RunEval
 from benchmark.spec import load_suite
+from benchmark.tasks import get_task
 
 REPO = Path(__file__).resolve().parent.parent
 TASK = "reskill/slippery_push"
@@ -64,15 +66,21 @@ HIERARCHICAL_CELL: dict[str, Any] = {
 }
 
 
-def _resolved(algorithm: str, task: str) -> dict[str, Any]:
+def _resolved(algorithm: str, task: str) -> ResolvedRun:
     config = get_algorithm(algorithm).make_config({}, task)
-    return {
-        "algorithm": algorithm,
-        "algorithm_config": config.model_dump(mode="json"),
-        "task": task,
-        "device": "cpu",
-        "seed": 0,
-    }
+    return ResolvedRun(
+        algorithm=algorithm,
+        algorithm_config=config.model_dump(mode="json"),
+        task=task,
+        task_version=get_task(task).version,
+        seed=0,
+        budget=5000,
+        eval=RunEval(interval=1000, episodes=2),
+        checkpoint_interval=1000,
+        device="cpu",
+        variant="base",
+        variant_overrides={},
+    )
 
 
 def test_training_rates_beside_the_env_alone() -> None:

@@ -25,6 +25,7 @@ from benchmark.launchers import display as display_module
 from benchmark.launchers.display import Display
 from benchmark.launchers.local import launch
 from benchmark.plan import expand
+from benchmark.resolved import ResolvedRun, RunEval
 from benchmark.spec import load_suite
 from tests.conftest import small_suite
 
@@ -179,7 +180,19 @@ def test_wall_time_schedules_jobs_greedily_over_the_workers():
 
 def test_cell_time_counts_warm_up_steady_steps_evaluations_and_setup():
     rates = TrainingRates(1000.0, 100.0, 500.0, 2000.0, 2.0)
-    resolved = {"budget": 3000, "eval": {"interval": 1000, "episodes": 2}}
+    resolved = ResolvedRun(
+        algorithm="sac",
+        algorithm_config={},
+        task="gym/Pendulum-v1",
+        task_version="1",
+        seed=0,
+        budget=3000,
+        eval=RunEval(interval=1000, episodes=2),
+        checkpoint_interval=1000,
+        device="cpu",
+        variant="base",
+        variant_overrides={},
+    )
     # 1000 warm-up steps at 1000/s, 2000 at 100/s, 4 evaluations of 2 x 50 steps at 500/s
     assert cell_seconds(resolved, rates, 1000, horizon=50) == pytest.approx(
         2.0 + 1.0 + 20.0 + 4 * 100 / 500
@@ -195,9 +208,9 @@ def test_probe_cache_is_keyed_by_host(monkeypatch, tmp_path):
 
     cells = expand(load_suite_dict(small_suite(), tmp_path))
     shape = cost.env_shape(cells[0].task)
-    key = cost.algorithm_key(cells[0].resolved, shape)
+    key = cost.algorithm_key(cells[0], shape)
     monkeypatch.setattr(cost, "host_name", lambda: "elsewhere")
-    assert cost.algorithm_key(cells[0].resolved, shape) != key
+    assert cost.algorithm_key(cells[0], shape) != key
 
 
 def load_suite_dict(content: dict[str, Any], folder: Path) -> Any:

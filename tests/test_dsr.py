@@ -235,11 +235,11 @@ def test_resumed_dsr_run_with_the_new_defaults_gives_the_same_evaluation_rows(
     suite = load_suite(write_suite(raw))
     [cell] = expand(suite)
     options = RunOptions(artifacts=artifacts)
-    full = run_cell(cell.resolved, tmp_path / "full" / cell.folder_name, options=options)
+    full = run_cell(cell, tmp_path / "full" / cell.folder_name, options=options)
     assert full.status == "done", full.reason
 
     folder = tmp_path / "resumed" / cell.folder_name
-    first = run_cell(cell.resolved, folder, should_stop=stop_after_resets(5), options=options)
+    first = run_cell(cell, folder, should_stop=stop_after_resets(5), options=options)
     assert first.status == "interrupted" and first.steps == 250
     checkpoint = RunFolder(folder).load_checkpoint()
     assert checkpoint is not None
@@ -248,7 +248,7 @@ def test_resumed_dsr_run_with_the_new_defaults_gives_the_same_evaluation_rows(
     # with the input statistics.
     assert bool(rnd_state["calibrated"]) and float(rnd_state["error_scale"]) != 1.0
     assert float(rnd_state["input_count"]) > 1.0
-    second = run_cell(cell.resolved, folder, options=options)
+    second = run_cell(cell, folder, options=options)
     assert second.status == "done", second.reason
     assert eval_table(folder) == eval_table(full.folder)
     assert len(eval_table(folder)) == 1 + 5

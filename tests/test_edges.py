@@ -204,6 +204,7 @@ def test_bad_suite_exits_2_with_no_traceback_and_writes_nothing(case, tmp_path, 
 
 @pytest.mark.parametrize(("umask", "mode"), [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
 def test_atomic_writes_honour_the_umask(tmp_path, umask, mode):
+    from benchmark.resolved import ResolvedRun, RunEval
     from benchmark.store import RunFolder, atomic_write_text, write_json
 
     previous = os.umask(umask)
@@ -211,7 +212,21 @@ def test_atomic_writes_honour_the_umask(tmp_path, umask, mode):
         atomic_write_text(tmp_path / "index.html", "<html></html>")
         write_json(tmp_path / "suite.json", {"a": 1})
         run = RunFolder(tmp_path / "run")
-        run.write_config({"seed": 0})
+        run.write_run(
+            ResolvedRun(
+                algorithm="sac",
+                algorithm_config={},
+                task="gym/Pendulum-v1",
+                task_version="1",
+                seed=0,
+                budget=10,
+                eval=RunEval(interval=10, episodes=1),
+                checkpoint_interval=10,
+                device="cpu",
+                variant="base",
+                variant_overrides={},
+            )
+        )
         run.write_evals([])
         written = ["index.html", "suite.json", "run/config.yaml", "run/evals.csv"]
         for name in written:

@@ -24,7 +24,7 @@ def test_hierarchical_episode_rows_carry_the_mean_weight_and_survive_a_stop(
     )
     [cell] = expand(suite)
     options = RunOptions(artifacts=artifacts)
-    full = run_cell(cell.resolved, tmp_path / "full" / cell.folder_name, options=options)
+    full = run_cell(cell, tmp_path / "full" / cell.folder_name, options=options)
     assert full.status == "done", full.reason
     text = (full.folder / "episodes.csv").read_text()
     assert text.splitlines()[0] == "step,episode,return,length,success,mean_weight"
@@ -42,8 +42,8 @@ def test_hierarchical_episode_rows_carry_the_mean_weight_and_survive_a_stop(
         assert np.all((weights > 0) & (weights < 1e-3))
 
     folder = tmp_path / "resumed" / cell.folder_name
-    first = run_cell(cell.resolved, folder, should_stop=stop_after_resets(5), options=options)
+    first = run_cell(cell, folder, should_stop=stop_after_resets(5), options=options)
     assert first.status == "interrupted" and first.steps == 250
     assert len(read_episode_rows(folder / "episodes.csv")) == 5
-    assert run_cell(cell.resolved, folder, options=options).status == "done"
+    assert run_cell(cell, folder, options=options).status == "done"
     assert (folder / "episodes.csv").read_text() == text

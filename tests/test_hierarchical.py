@@ -459,17 +459,17 @@ def test_checkpoint_resume_gives_the_same_evaluation_rows(
     suite = load_suite(write_suite(raw))
     [cell] = expand(suite)
     options = RunOptions(artifacts=artifacts)
-    full = run_cell(cell.resolved, tmp_path / "full" / cell.folder_name, options=options)
+    full = run_cell(cell, tmp_path / "full" / cell.folder_name, options=options)
     assert full.status == "done", full.reason
 
     folder = tmp_path / "resumed" / cell.folder_name
-    first = run_cell(cell.resolved, folder, should_stop=stop_after_resets(5), options=options)
+    first = run_cell(cell, folder, should_stop=stop_after_resets(5), options=options)
     assert first.status == "interrupted" and first.steps == 250  # the 6th reset
     checkpoint = RunFolder(folder).load_checkpoint()
     assert checkpoint is not None
     # The checkpoint falls inside an epoch (6 skills = 1.2 episodes): its rollout is not empty.
     assert len(checkpoint["algorithm"]["rollout"]["skills"]["obs"]) > 0
-    second = run_cell(cell.resolved, folder, options=options)
+    second = run_cell(cell, folder, options=options)
     assert second.status == "done", second.reason
     assert eval_table(folder) == eval_table(full.folder)
     assert len(eval_table(folder)) == 1 + 5  # header, steps 0, 100, ..., 400

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from benchmark.plan import BASE_VARIANT, expand
+from benchmark.plan import expand
 from benchmark.spec import validate_suite
+from benchmark.variants import BASE_VARIANT
 from tests.conftest import small_suite
 
 
@@ -22,7 +23,7 @@ def test_product_of_tasks_algorithms_seeds():
 
 def test_overrides_layer_defaults_suite_and_variant():
     cells = cells_of(variants=[{"name": "big", "overrides": {"batch_size": 512}}])
-    by_variant = {c.variant: c.resolved["algorithm_config"] for c in cells}
+    by_variant = {c.variant: c.algorithm_config for c in cells}
     assert by_variant["base"]["batch_size"] == 32  # suite override
     assert by_variant["big"]["batch_size"] == 512  # variant override on top
     assert by_variant["big"]["learning_starts"] == 200  # suite override kept
@@ -35,10 +36,9 @@ def test_grid_sweep_is_the_full_product():
     )
     sweep = [c for c in cells if c.variant.startswith("g[")]
     assert len(sweep) == 6
-    assert {
-        (c.resolved["algorithm_config"]["tau"], c.resolved["algorithm_config"]["batch_size"])
-        for c in sweep
-    } == {(t, b) for t in (0.01, 0.02) for b in (8, 16, 32)}
+    assert {(c.algorithm_config["tau"], c.algorithm_config["batch_size"]) for c in sweep} == {
+        (t, b) for t in (0.01, 0.02) for b in (8, 16, 32)
+    }
     assert "g[tau=0.01,batch_size=8]" in {c.variant for c in sweep}
 
 
@@ -55,12 +55,8 @@ def test_random_sweep_is_seeded_and_within_bounds():
             },
         },
     }
-    first = [
-        c.resolved["algorithm_config"] for c in cells_of(variants=[variant], include_base=False)
-    ]
-    again = [
-        c.resolved["algorithm_config"] for c in cells_of(variants=[variant], include_base=False)
-    ]
+    first = [c.algorithm_config for c in cells_of(variants=[variant], include_base=False)]
+    again = [c.algorithm_config for c in cells_of(variants=[variant], include_base=False)]
     assert first == again and len(first) == 5
     assert all(
         1e-3 <= c["tau"] <= 1e-1
@@ -69,9 +65,7 @@ def test_random_sweep_is_seeded_and_within_bounds():
         for c in first
     )
     other = dict(variant, random={**variant["random"], "seed": 4})
-    assert [
-        c.resolved["algorithm_config"] for c in cells_of(variants=[other], include_base=False)
-    ] != first
+    assert [c.algorithm_config for c in cells_of(variants=[other], include_base=False)] != first
 
 
 def test_variant_restricted_to_some_algorithms():

@@ -83,7 +83,7 @@ def test_run_folder_contents(write_suite, tmp_path):
     assert main(["run", str(path), "--results", str(tmp_path / "r"), "--workers", "1"]) == 0
     folder = only_run(tmp_path / "r")
     run = RunFolder(folder)
-    assert run.read_config()["algorithm_config"]["batch_size"] == 32
+    assert run.read_run().algorithm_config["batch_size"] == 32
     provenance = json.loads(run.provenance.read_text())
     session = provenance["sessions"][0]
     assert {"git", "packages", "python", "platform", "seed", "config_hash"} <= set(session)
@@ -121,14 +121,14 @@ def test_second_run_of_finished_suite_does_no_work(write_suite, tmp_path, capsys
 def test_stop_request_checkpoints_and_resume_matches(write_suite, tmp_path):
     suite = load_suite(write_suite(small_suite(budget=1000)))
     [cell] = expand(suite)
-    full = run_cell(cell.resolved, tmp_path / "full" / cell.folder_name)
+    full = run_cell(cell, tmp_path / "full" / cell.folder_name)
     assert full.status == "done"
 
     folder = tmp_path / "resumed" / cell.folder_name
-    first = run_cell(cell.resolved, folder, should_stop=stop_after_resets(3))
+    first = run_cell(cell, folder, should_stop=stop_after_resets(3))
     assert first.status == "interrupted" and first.steps == 600
     assert RunFolder(folder).load_checkpoint()["harness"]["steps"] == 600
-    second = run_cell(cell.resolved, folder)
+    second = run_cell(cell, folder)
     assert second.status == "done"
     assert eval_table(folder) == eval_table(full.folder)
     assert episode_table(folder) == episode_table(full.folder)
@@ -225,12 +225,12 @@ def test_corrupt_checkpoint_is_detected_not_used(write_suite, tmp_path):
         calls["n"] += 1
         return calls["n"] > 2
 
-    assert run_cell(cell.resolved, folder, should_stop=stop_soon).status == "interrupted"
+    assert run_cell(cell, folder, should_stop=stop_soon).status == "interrupted"
     checkpoint = folder / "checkpoint.pt"
     data = bytearray(checkpoint.read_bytes())
     data[-100] ^= 0xFF  # flip one byte of the payload
     checkpoint.write_bytes(bytes(data))
-    result = run_cell(cell.resolved, folder)
+    result = run_cell(cell, folder)
     assert result.status == "failed" and "CorruptCheckpoint" in result.reason
     assert not (folder / "done.json").exists()
 
@@ -272,7 +272,7 @@ if "test_annotating" not in ALGORITHMS:
 def test_episode_extras_are_columns_and_survive_a_stop(write_suite, tmp_path):
     suite = load_suite(write_suite(small_suite(algorithms={"test_annotating": {}}, budget=1000)))
     [cell] = expand(suite)
-    full = run_cell(cell.resolved, tmp_path / "full" / cell.folder_name)
+    full = run_cell(cell, tmp_path / "full" / cell.folder_name)
     assert full.status == "done"
     rows = read_episode_rows(full.folder / "episodes.csv")
     assert (
@@ -283,9 +283,9 @@ def test_episode_extras_are_columns_and_survive_a_stop(write_suite, tmp_path):
     assert [r["last_step"] for r in rows[1:]] == [400.0, 600.0, 800.0, 1000.0]
 
     folder = tmp_path / "resumed" / cell.folder_name
-    assert run_cell(cell.resolved, folder, should_stop=stop_after_resets(3)).status == "interrupted"
+    assert run_cell(cell, folder, should_stop=stop_after_resets(3)).status == "interrupted"
     assert len(read_episode_rows(folder / "episodes.csv")) == 3
-    assert run_cell(cell.resolved, folder).status == "done"
+    assert run_cell(cell, folder).status == "done"
     assert episode_table(folder) == episode_table(full.folder)
 
 
@@ -301,7 +301,7 @@ def test_annotation_may_not_take_a_log_column(write_suite, tmp_path):
 
     suite = load_suite(write_suite(small_suite(algorithms={"test_bad_annotation": {}})))
     [cell] = expand(suite)
-    result = run_cell(cell.resolved, tmp_path / cell.folder_name)
+    result = run_cell(cell, tmp_path / cell.folder_name)
     assert result.status == "failed" and "own columns" in result.reason
 
 

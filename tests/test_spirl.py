@@ -494,15 +494,15 @@ def test_checkpoint_resume_gives_the_same_evaluation_rows(write_suite, tmp_path,
     suite = load_suite(write_suite(spirl_suite(["reskill/place_multigoal"], 200, 50)))
     [cell] = expand(suite)
     options = RunOptions(artifacts=artifacts)
-    full = run_cell(cell.resolved, tmp_path / "full" / cell.folder_name, options=options)
+    full = run_cell(cell, tmp_path / "full" / cell.folder_name, options=options)
     assert full.status == "done", full.reason
 
     folder = tmp_path / "resumed" / cell.folder_name
-    first = run_cell(cell.resolved, folder, should_stop=stop_after_resets(3), options=options)
+    first = run_cell(cell, folder, should_stop=stop_after_resets(3), options=options)
     assert first.status == "interrupted" and first.steps == 150  # 4th reset
     checkpoint = RunFolder(folder).load_checkpoint()
     assert checkpoint is not None and checkpoint["harness"]["steps"] == 150
-    second = run_cell(cell.resolved, folder, options=options)
+    second = run_cell(cell, folder, options=options)
     assert second.status == "done", second.reason
     assert eval_table(folder) == eval_table(full.folder)
     assert len(eval_table(folder)) == 1 + 5  # steps 0, 50, ..., 200

@@ -28,7 +28,7 @@ import torch
 from benchmark.artifacts import ArtifactStore
 from benchmark.cost import planned_work
 from benchmark.launchers.display import Display
-from benchmark.plan import Cell
+from benchmark.resolved import ResolvedRun
 from benchmark.runner import RunOptions, RunResult, run_cell
 from benchmark.store import RunFolder
 
@@ -37,14 +37,14 @@ from benchmark.store import RunFolder
 class Summary:
     """What a launch did, cell by cell."""
 
-    results: list[tuple[Cell, RunResult]] = field(default_factory=list)
+    results: list[tuple[ResolvedRun, RunResult]] = field(default_factory=list)
     interrupted: bool = False
 
     def count(self, status: str) -> int:
         return sum(1 for _, r in self.results if r.status == status)
 
     @property
-    def failed(self) -> list[tuple[Cell, RunResult]]:
+    def failed(self) -> list[tuple[ResolvedRun, RunResult]]:
         return [(c, r) for c, r in self.results if r.status == "failed"]
 
 
@@ -84,8 +84,8 @@ class _StopSignal:
 
 
 def skip_finished(
-    cells: Sequence[Cell], results: Path, summary: Summary, display: Display
-) -> list[Cell]:
+    cells: Sequence[ResolvedRun], results: Path, summary: Summary, display: Display
+) -> list[ResolvedRun]:
     """Record finished cells as skipped; return the others (the work left)."""
     todo = []
     for cell in cells:
@@ -101,7 +101,7 @@ def skip_finished(
 def record_result(
     summary: Summary,
     display: Display,
-    cell: Cell,
+    cell: ResolvedRun,
     results: Path,
     fetch: Callable[[], RunResult],
     lost: str,
@@ -127,7 +127,7 @@ def show_progress(display: Display, name: str, message: Mapping[str, Any]) -> No
 
 
 def launch(
-    cells: Sequence[Cell],
+    cells: Sequence[ResolvedRun],
     results: Path,
     workers: int | None = None,
     options: RunOptions | None = None,
@@ -149,7 +149,11 @@ def launch(
 
 
 def _launch_here(
-    cells: Sequence[Cell], results: Path, options: RunOptions, display: Display, summary: Summary
+    cells: Sequence[ResolvedRun],
+    results: Path,
+    options: RunOptions,
+    display: Display,
+    summary: Summary,
 ) -> None:
     torch.set_num_threads(TORCH_THREADS)
     with _StopSignal(display.stopping) as stop:
@@ -160,7 +164,7 @@ def _launch_here(
             name = cell.folder_name
             display.started(name, resumed=RunFolder(cell.folder(results)).checkpoint.exists())
             result = run_cell(
-                cell.resolved,
+                cell,
                 cell.folder(results),
                 progress=functools.partial(display.update, name),
                 should_stop=lambda: stop.requested,
@@ -184,9 +188,7 @@ def _init_worker(progress_queue: Any, stop_event: Any, threads: int) -> None:
     torch.set_num_threads(threads)
 
 
-def _run_in_worker(
-    resolved: dict[str, Any], folder: str, name: str, options: RunOptions
-) -> RunResult:
+def _run_in_worker(resolved: ResolvedRun, folder: str, name: str, options: RunOptions) -> RunResult:
     if _worker_stop.is_set():
         return RunResult(Path(folder), "interrupted")
     resumed = RunFolder(Path(folder)).checkpoint.exists()
@@ -201,7 +203,7 @@ def _run_in_worker(
 
 
 def _launch_pool(
-    cells: Sequence[Cell],
+    cells: Sequence[ResolvedRun],
     results: Path,
     workers: int,
     options: RunOptions,
@@ -222,13 +224,13 @@ def _launch_pool(
         stop_event.set()
         display.stopping()
 
-    pending: dict[Future[RunResult], Cell] = {}
+    pending: dict[Future[RunResult], ResolvedRun] = {}
     try:
         with _StopSignal(request_stop) as stop:
             for cell in cells:
                 future = pool.submit(
                     _run_in_worker,
-                    cell.resolved,
+                    cell,
                     str(cell.folder(results)),
                     cell.folder_name,
                     options,

@@ -26,14 +26,14 @@ from benchmark.launchers.local import (
     show_progress,
     skip_finished,
 )
-from benchmark.plan import Cell
+from benchmark.resolved import ResolvedRun
 from benchmark.runner import RunOptions, RunResult, run_cell
 
 MAX_RETRIES = 3
 
 
 def _remote_run(
-    resolved: dict[str, Any],
+    resolved: ResolvedRun,
     folder: str,
     name: str,
     options: RunOptions,
@@ -74,7 +74,7 @@ class _StopFlag:
 
 
 def launch_ray(
-    cells: Sequence[Cell], results: Path, options: RunOptions, display: Display
+    cells: Sequence[ResolvedRun], results: Path, options: RunOptions, display: Display
 ) -> Summary:
     try:
         import ray
@@ -108,12 +108,12 @@ def launch_ray(
         display.stopping()
 
     remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(_remote_run)
-    pending: dict[Any, Cell] = {}
+    pending: dict[Any, ResolvedRun] = {}
     try:
         with display, _StopSignal(request_stop) as signal_:
             for cell in todo:
                 ref = remote.remote(
-                    cell.resolved,
+                    cell,
                     str(cell.folder(results)),
                     cell.folder_name,
                     options,

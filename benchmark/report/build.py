@@ -25,7 +25,6 @@ from benchmark.report import aggregates as agg
 from benchmark.report import figures as fig
 from benchmark.report.aggregates import Interval
 from benchmark.report.load import (
-    BASE_VARIANT,
     CellRecord,
     Results,
     ResultsError,
@@ -63,6 +62,7 @@ from benchmark.report.tables import (
 )
 from benchmark.store import RunFolder, atomic_write_text
 from benchmark.tasks.base import Reference
+from benchmark.variants import BASE_VARIANT
 from benchmark.verify import AUDIT_FILE
 
 REPORT_PACKAGES = ("rliable", "arch", "numpy", "scipy", "pandas", "matplotlib", "seaborn")
@@ -706,7 +706,7 @@ class _Report:
         ]
 
     def ablations(self) -> None:
-        variants = [m for m in self.main if self.variant_of[m].kind == "overrides"]
+        variants = [m for m in self.main if self.variant_of[m].kind == "ablation"]
         if not variants:
             return
         rows: list[tuple[Value, ...]] = []

@@ -13,7 +13,7 @@ Only `done` runs enter scores and aggregates; the others are listed in the prove
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,10 +22,25 @@ import numpy as np
 import pandas as pd
 import yaml
 
-from benchmark.store import RunFolder, read_episode_rows, read_eval_rows
+from benchmark.store import (
+    NotARun,
+    RunFolder,
+    SuiteCell,
+    SuiteRecord,
+    SuiteRecordError,
+    read_episode_rows,
+    read_eval_rows,
+)
 from benchmark.tasks.base import Reference, Score, TaskSpec
+from benchmark.variants import (
+    BASE_VARIANT,
+    Variant,
+    VariantKind,
+    variant_kind,
+    variant_name,
+    variant_points,
+)
 
-BASE_VARIANT = "base"
 STATUSES = ("done", "failed", "unfinished", "missing")
 
 TaskLookup = Callable[[str], TaskSpec]
@@ -44,13 +59,13 @@ class VariantInfo:
     """`base`, an ablation's name, or a sweep point `name[key=value,...]`."""
     name: str
     """The suite's variant name (`base` for the base)."""
-    kind: str
-    """`base`, `overrides` (an ablation), `grid` or `random` (sweep points)."""
+    kind: VariantKind
+    """`base`, `ablation` or `sweep` (a sweep point)."""
     overrides: dict[str, Any] = field(default_factory=dict)
 
     @property
     def is_sweep(self) -> bool:
-        return self.kind in ("grid", "random")
+        return self.kind == "sweep"
 
 
 @dataclass(frozen=True)
@@ -85,6 +100,7 @@ class CellRecord:
     returns: np.ndarray = field(default_factory=lambda: np.zeros(0))
     successes: np.ndarray = field(default_factory=lambda: np.zeros(0))
     config: dict[str, Any] = field(default_factory=dict)
+    """config.yaml as it is (`RunFolder.read_config`): older or partial configs are read too."""
     provenance: dict[str, Any] = field(default_factory=dict)
     episode_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     """episodes.csv: the env step at each training episode's end (empty: no log, older runs)."""
@@ -180,37 +196,24 @@ def task_info(name: str, lookup: TaskLookup) -> TaskInfo:
 
 def variant_table(suite: Mapping[str, Any]) -> dict[str, VariantInfo]:
     """Every variant label the suite's cells can carry, from the suite's own variant specs."""
-    from benchmark.spec import Variant, variant_points
-
-    table = {BASE_VARIANT: VariantInfo(BASE_VARIANT, BASE_VARIANT, BASE_VARIANT)}
+    table = {BASE_VARIANT: VariantInfo(BASE_VARIANT, BASE_VARIANT, variant_kind(BASE_VARIANT))}
     for raw in suite.get("variants") or []:
         variant = Variant.model_validate(raw)
-        kind = (
-            "overrides"
-            if variant.overrides is not None
-            else "grid"
-            if variant.grid is not None
-            else "random"
-        )
         for label, overrides in variant_points(variant):
-            table[label] = VariantInfo(label, variant.name, kind, dict(overrides))
+            table[label] = VariantInfo(label, variant.name, variant_kind(label), dict(overrides))
     return table
 
 
-def _read_yaml(path: Path) -> dict[str, Any]:
-    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-    value = yaml.load(path.read_text(), Loader=loader)
-    return dict(value) if isinstance(value, dict) else {}
-
-
-def _load_cell(results: Path, entry: Mapping[str, Any]) -> CellRecord:
+def _load_cell(results: Path, entry: SuiteCell) -> CellRecord:
+    if entry.seed is None:
+        raise ResultsError(f"{results / 'suite.json'}: cell {entry.folder} has no seed")
     cell = CellRecord(
-        folder=str(entry["folder"]),
-        run_id=str(entry.get("run_id", "")),
-        algorithm=str(entry["algorithm"]),
-        task=str(entry["task"]),
-        seed=int(entry["seed"]),
-        variant=str(entry.get("variant", BASE_VARIANT)),
+        folder=entry.folder,
+        run_id=entry.run_id,
+        algorithm=entry.algorithm,
+        task=entry.task,
+        seed=entry.seed,
+        variant=entry.variant,
         status="missing",
     )
     run = RunFolder(results / cell.folder)
@@ -220,7 +223,9 @@ def _load_cell(results: Path, entry: Mapping[str, Any]) -> CellRecord:
     problems = []
     if run.config.exists():
         try:
-            cell.config = _read_yaml(run.config)
+            cell.config = run.read_config()
+        except NotARun:
+            pass  # not a mapping: the report takes nothing from it
         except (OSError, yaml.YAMLError) as error:
             problems.append(f"config.yaml unreadable ({error})")
     if run.provenance.exists():
@@ -277,35 +282,42 @@ def _load_cell(results: Path, entry: Mapping[str, Any]) -> CellRecord:
 def load_results(results: Path | str, lookup: TaskLookup | None = None) -> Results:
     """Read `results/suite.json` and every run folder it lists (raises ResultsError without it)."""
     path = Path(results)
-    manifest = path / "suite.json"
-    if not manifest.is_file():
-        raise ResultsError(
-            f"{path}: no suite.json here; RESULTS must be a folder written by "
-            "`python -m benchmark run` (e.g. results/<suite name>)"
-        )
-    try:
-        data = json.loads(manifest.read_text())
-        suite = dict(data["suite"])
-        entries: Sequence[Mapping[str, Any]] = data["cells"]
-    except (OSError, ValueError, KeyError, TypeError) as error:
-        raise ResultsError(f"{manifest}: not a suite.json written by `run` ({error})") from None
+    record = _read_record(path)
+    suite = record.suite
     lookup = lookup or _default_lookup
-    cells = [_load_cell(path, entry) for entry in entries]
+    cells = [_load_cell(path, entry) for entry in record.cells]
     task_names = list(dict.fromkeys([*suite.get("tasks", []), *(c.task for c in cells)]))
     tasks = {name: task_info(name, lookup) for name in task_names}
     variants = variant_table(suite)
     for cell in cells:  # a label the suite does not explain: take its overrides from config.yaml
         if cell.variant not in variants:
             overrides = dict(cell.config.get("variant_overrides") or {})
-            kind = "grid" if "[" in cell.variant else "overrides"
-            name = cell.variant.split("[", 1)[0]
-            variants[cell.variant] = VariantInfo(cell.variant, name, kind, overrides)
+            variants[cell.variant] = VariantInfo(
+                cell.variant, variant_name(cell.variant), variant_kind(cell.variant), overrides
+            )
     return Results(
         path=path,
         suite=suite,
-        source=str(data.get("source", "")),
-        set_values=[str(s) for s in data.get("set", [])],
+        source=record.source,
+        set_values=record.set_values,
         cells=cells,
         tasks=tasks,
         variants=variants,
     )
+
+
+def _read_record(path: Path) -> SuiteRecord:
+    """The suite.json of a results folder (ResultsError if it has none, or one without a suite)."""
+    manifest = path / "suite.json"
+    try:
+        record = SuiteRecord.read(path)
+    except FileNotFoundError:
+        raise ResultsError(
+            f"{path}: no suite.json here; RESULTS must be a folder written by "
+            "`python -m benchmark run` (e.g. results/<suite name>)"
+        ) from None
+    except SuiteRecordError as error:
+        raise ResultsError(f"{manifest}: not a suite.json written by `run` ({error})") from None
+    if not record.suite:
+        raise ResultsError(f"{manifest}: not a suite.json written by `run` (no suite in it)")
+    return record

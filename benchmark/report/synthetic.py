@@ -104,7 +104,7 @@ class SyntheticSuite:
 
 
 def _labels(suite: SyntheticSuite, algorithm: str) -> list[tuple[str, dict[str, Any]]]:
-    from benchmark.spec import Variant, variant_points
+    from benchmark.variants import Variant, variant_points
 
     points: list[tuple[str, dict[str, Any]]] = [("base", {})]
     for raw in suite.variants:
