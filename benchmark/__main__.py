@@ -122,6 +122,12 @@ def _add_run_command(commands: Any) -> None:
         help="local: a process pool on this machine (default); ray: one Ray task per run, on "
         "the cluster at RAY_ADDRESS or a local one (needs the 'ray' extra)",
     )
+    _add_run_mode_flags(run)
+    run.set_defaults(handler=_cmd_run)
+
+
+def _add_run_mode_flags(run: argparse.ArgumentParser) -> None:
+    """The flags of `run` that change what it does: dry run, replacing, rerunning."""
     run.add_argument(
         "--dry-run",
         action="store_true",
@@ -148,7 +154,6 @@ def _add_run_command(commands: Any) -> None:
         help="rerun finished cells whose files changed since they finished (checksums in "
         "done.json); their old folders are kept under replaced/",
     )
-    run.set_defaults(handler=_cmd_run)
 
 
 def _add_list_command(commands: Any) -> None:

@@ -1,7 +1,7 @@
 """Running one cell into its run folder: fresh, resumed from a checkpoint, or skipped if done.
 
 The runner knows nothing about any one algorithm. It builds the task's envs and the algorithm from
-the resolved config, hooks evaluation, checkpoints and the training-episode log into the training
+the resolved run, hooks evaluation, checkpoints and the training-episode log into the training
 env (see `benchmark.context`), and writes the run folder (`benchmark.store`). Launchers call
 `run_cell` in whatever process they like; it only needs the resolved run and a folder.
 """

@@ -220,7 +220,46 @@ def _load_cell(results: Path, entry: SuiteCell) -> CellRecord:
     if not run.path.is_dir():
         cell.reason = "no run folder"
         return cell
-    problems = []
+    problems = _read_run_files(run, cell)
+    if run.done.exists():
+        cell.status = "done"
+        if not len(cell.steps):
+            cell.status = "unfinished"
+            problems.append("done.json but no evaluation rows")
+    elif run.failed.exists():
+        cell.status = "failed"
+        try:
+            failure = json.loads(run.failed.read_text())
+            step = failure.get("step")
+            cell.reason = str(failure.get("reason", "no reason recorded"))
+            if step is not None:
+                cell.reason += f" (at step {step})"
+        except (OSError, ValueError):
+            cell.reason = "failed.json unreadable"
+    else:
+        cell.status = "unfinished"
+        last = cell.last_step
+        cell.reason = "no done.json"
+        if last is not None:
+            cell.reason += f"; last evaluation at step {last}"
+    if problems:
+        cell.reason = "; ".join([cell.reason, *problems]) if cell.reason else "; ".join(problems)
+        if cell.status == "done":
+            cell.status = "unfinished"
+    return cell
+
+
+def _read_run_files(run: RunFolder, cell: CellRecord) -> list[str]:
+    """Read a run folder's config, provenance, evaluations and episodes into `cell`.
+
+    Args:
+        run: the cell's run folder (it exists).
+        cell: the record to fill in.
+
+    Returns:
+        What could not be read, one line per file (episodes.csv's goes to `episode_problem`).
+    """
+    problems: list[str] = []
     if run.config.exists():
         try:
             cell.config = run.read_config()
@@ -251,32 +290,7 @@ def _load_cell(results: Path, entry: SuiteCell) -> CellRecord:
             )
         except (OSError, ValueError, KeyError) as error:
             cell.episode_problem = f"episodes.csv unreadable ({error})"
-    if run.done.exists():
-        cell.status = "done"
-        if not len(cell.steps):
-            cell.status = "unfinished"
-            problems.append("done.json but no evaluation rows")
-    elif run.failed.exists():
-        cell.status = "failed"
-        try:
-            failure = json.loads(run.failed.read_text())
-            step = failure.get("step")
-            cell.reason = str(failure.get("reason", "no reason recorded"))
-            if step is not None:
-                cell.reason += f" (at step {step})"
-        except (OSError, ValueError):
-            cell.reason = "failed.json unreadable"
-    else:
-        cell.status = "unfinished"
-        last = cell.last_step
-        cell.reason = "no done.json"
-        if last is not None:
-            cell.reason += f"; last evaluation at step {last}"
-    if problems:
-        cell.reason = "; ".join([cell.reason, *problems]) if cell.reason else "; ".join(problems)
-        if cell.status == "done":
-            cell.status = "unfinished"
-    return cell
+    return problems
 
 
 def load_results(results: Path | str, lookup: TaskLookup | None = None) -> Results:
