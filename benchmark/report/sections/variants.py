@@ -15,7 +15,7 @@ from benchmark.report import figures as fig
 from benchmark.report.aggregates import Interval
 from benchmark.report.context import ReportContext
 from benchmark.report.estimates import task_interval
-from benchmark.report.load import BASE_VARIANT, method_label
+from benchmark.report.load import method_label
 from benchmark.report.render import Block, FigureBlock, Heading, Paragraph, Table
 from benchmark.report.section import PendingFigure, Section, joined
 from benchmark.report.tables import (
@@ -26,6 +26,7 @@ from benchmark.report.tables import (
     shown_interval,
     text_rows,
 )
+from benchmark.variants import BASE_VARIANT
 
 ACROSS_TASKS = "all normalised tasks"
 
@@ -174,7 +175,7 @@ def ablations(context: ReportContext) -> Section:
     Returns:
         The ablation table, its rendering and figure (none without ablations), and notes.
     """
-    variants = [m for m in context.main if context.variant_of[m].kind == "overrides"]
+    variants = [m for m in context.main if context.variant_of[m].kind == "ablation"]
     if not variants:
         return Section()
     rows, notes = _ablation_rows(context, variants)
