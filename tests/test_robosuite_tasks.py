@@ -12,6 +12,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from benchmark.tasks import get_task
+from benchmark.tasks.robosuite.controllers import CONTROLLERS
 from benchmark.tasks.robosuite.tasks import (
     OBJECT_STATE_DIMS,
     PROPRIO_DIM,
@@ -94,3 +95,21 @@ def test_listing_the_tasks_does_not_import_robosuite():
         "assert 'robosuite' not in sys.modules, 'robosuite imported at registration'"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("env_name", sorted(CONTROLLERS))
+def test_scripted_controllers_solve_at_least_eight_in_ten_noiseless_episodes(env_name):
+    """(`scripts/measure_scripted_policies.py robosuite` measures them over 100 episodes.)"""
+    env = make_robosuite_env(env_name)
+    solved = 0
+    for seed in range(10):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(ROBOSUITE_TASKS[env_name].horizon):
+            action, done = CONTROLLERS[env_name](obs)
+            obs, _, _, _, info = env.step(action.astype(np.float32))
+            if info["success"]:
+                solved += 1
+                break
+            if done:
+                break
+    assert solved >= 8, f"{env_name}: {solved}/10"
