@@ -18,12 +18,12 @@ def add_dataset_command(subparsers: Any) -> argparse.ArgumentParser:
     names = data_family_names()
     families = [get_data_family(name) for name in names]
     sources = " / ".join(dict.fromkeys(f.source for f in families))
-    collectors = " / ".join(dict.fromkeys(f.collector for f in families))
+    collectors = "; ".join(f"{f.name}: {f.collector}" for f in families)
     parser: argparse.ArgumentParser = subparsers.add_parser(
         "dataset",
         help=f"collect a {sources} demonstration dataset (content-addressed artifact)",
-        description=f"Run {collectors} on a family's data-collection task and store the "
-        "demonstrations as an artifact.",
+        description=f"Collect a data family's demonstrations ({collectors}) and store them as "
+        "an artifact.",
     )
     parser.add_argument("family", choices=names, help=spoken_list(names))
     parser.add_argument(

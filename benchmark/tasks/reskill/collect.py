@@ -157,6 +157,9 @@ for _family in FAMILIES:
             default_episodes=DEFAULT_EPISODES,
             default_episodes_note="as ReSkill",
             source="ReSkill",
-            collector="ReSkill's scripted controllers with Perlin action noise",
+            collector=(
+                "ReSkill's scripted controllers with Perlin action noise on its data-collection "
+                "task"
+            ),
         )
     )
