@@ -10,7 +10,7 @@ from typing import Any
 
 import pytest
 
-from algorithms.registry import algorithm_names
+from algorithms.registry import algorithm_names, get_algorithm
 from benchmark.__main__ import main
 
 TINY_SKILLS = {
@@ -67,9 +67,14 @@ def finished_rows(results: Path) -> dict[str, list[dict[str, str]]]:
 
 
 def test_the_built_ins_are_the_algorithms_this_test_runs():
-    """A new built-in algorithm must be added to BUILT_IN above (external plugins are not run)."""
-    assert set(BUILT_IN) <= set(algorithm_names())
-    assert {name for name in algorithm_names() if name != "hillclimb"} == set(BUILT_IN)
+    """A new built-in algorithm must be added to BUILT_IN above (plugins and the algorithms other
+    tests register are not run)."""
+    built_in = {
+        name
+        for name in algorithm_names()
+        if get_algorithm(name).cls.__module__.startswith("algorithms.")
+    }
+    assert built_in == set(BUILT_IN)
 
 
 def test_every_algorithm_on_metaworld_and_sac_on_robosuite_then_the_report(write_suite, tmp_path):
