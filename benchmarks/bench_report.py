@@ -1,7 +1,8 @@
 """Report generation time: 5 algorithms × 10 tasks × 10 seeds × 50 evaluations, at rliable's
 recommended bootstrap replicates (50,000 for aggregate CIs, 2,000 for profiles and P(X > Y)).
 
-Target (the issue's): under 30 s on the development machine (2 cores).
+Target (the issue's): under 30 s on the development machine (2 cores). The results folder is the
+tests' synthetic one (`tests/synthetic_results.py`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import pytest
 
 from benchmark.report import ReportOptions, generate_report
 from benchmark.report.aggregates import AGGREGATE_REPS, PROFILE_REPS
-from benchmark.report.synthetic import (
+from tests.synthetic_results import (
     SyntheticSuite,
     default_tasks,
     level_curve,

@@ -27,7 +27,7 @@ from benchmark.launchers.local import launch
 from benchmark.plan import expand
 from benchmark.resolved import ResolvedRun, RunEval
 from benchmark.spec import load_suite
-from tests.conftest import small_suite
+from tests.helpers import small_suite
 
 TINY_SKILL_SUITE: dict[str, Any] = {
     "name": "skills",

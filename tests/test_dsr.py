@@ -2,7 +2,7 @@
 TA-MDP reward, the RND's input statistics, its one-off error calibration, the decoder reading of
 DirectRefinement, and that a resumed run with these defaults equals an uninterrupted one.
 
-The helpers (a tiny untrained skill model, the toy env) are `tests/test_hierarchical.py`'s.
+The helpers (a tiny untrained skill model, the toy env) are in `tests/helpers.py`.
 """
 
 from __future__ import annotations
@@ -20,14 +20,19 @@ from benchmark.plan import expand
 from benchmark.runner import RunOptions, run_cell
 from benchmark.spec import load_suite
 from benchmark.store import RunFolder
-from tests.conftest import stop_after_resets
-from tests.test_hierarchical import TINY, hierarchical_suite, make, train_on_toy
-from tests.test_runner import eval_table
-from tests.test_spirl import ACT_DIM, OBS_DIM
+from tests.helpers import (
+    ACT_DIM,
+    OBS_DIM,
+    TINY_HIERARCHICAL,
+    eval_table,
+    hierarchical_suite,
+    make_hierarchical,
+    train_on_toy,
+)
 
 
 def make_dsr(name: str = "dsr", **changes: Any) -> DSR:
-    algo = make(name, **changes)
+    algo = make_hierarchical(name, **changes)
     assert isinstance(algo, DSR)
     return algo
 
@@ -228,10 +233,11 @@ def test_first_epoch_calibration_happens_once_and_then_stays_frozen():
 
 
 def test_resumed_dsr_run_with_the_new_defaults_gives_the_same_evaluation_rows(
-    write_suite, tmp_path, artifacts
+    write_suite, tmp_path, artifacts, stop_after_resets
 ):
     raw = hierarchical_suite(["dsr"], ["reskill/place_multigoal"], 400, 100)
-    raw["algorithms"]["dsr"] = {**TINY, "rnd_k": -1.0}  # unsaturated weights: the scale matters
+    # Unsaturated weights: the scale matters.
+    raw["algorithms"]["dsr"] = {**TINY_HIERARCHICAL, "rnd_k": -1.0}
     suite = load_suite(write_suite(raw))
     [cell] = expand(suite)
     options = RunOptions(artifacts=artifacts)

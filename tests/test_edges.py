@@ -18,7 +18,7 @@ import yaml
 from algorithms.registry import ALGORITHMS, algorithm_names
 from benchmark.__main__ import main
 from benchmark.tasks import TASKS, task_names
-from tests.conftest import small_suite
+from tests.helpers import small_suite
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -11,13 +11,12 @@ from benchmark.plan import expand
 from benchmark.runner import RunOptions, run_cell
 from benchmark.spec import load_suite
 from benchmark.store import read_episode_rows
-from tests.conftest import stop_after_resets
-from tests.test_hierarchical import hierarchical_suite
+from tests.helpers import hierarchical_suite
 
 
 @pytest.mark.parametrize("name", ["reskill", "direct_refinement", "no_refinement"])
 def test_hierarchical_episode_rows_carry_the_mean_weight_and_survive_a_stop(
-    name, write_suite, tmp_path, artifacts
+    name, write_suite, tmp_path, artifacts, stop_after_resets
 ):
     suite = load_suite(
         write_suite(hierarchical_suite([name], ["reskill/place_multigoal"], 400, 200))

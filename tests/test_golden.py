@@ -22,13 +22,13 @@ import torch
 
 from benchmark.__main__ import main
 from benchmark.report import ReportOptions, generate_report
-from benchmark.report.synthetic import (
+from benchmark.tasks.base import Reference, Score
+from tests.synthetic_results import (
     SyntheticSuite,
     SyntheticTask,
     synthetic_lookup,
     write_synthetic_results,
 )
-from benchmark.tasks.base import Reference, Score
 
 GOLDEN = Path(__file__).parent / "golden"
 UPDATE = os.environ.get("GOLDEN_UPDATE") == "1"

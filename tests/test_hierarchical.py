@@ -1,7 +1,8 @@
 """The on-policy hierarchical family: ReSkill, DSR, DirectRefinement, NoRefinement.
 
 Unit tests use an untrained tiny `SkillModel` with ReSkill's flow prior (no data needed) on a toy
-env; the runs share one artifact store per test session (tiny datasets and skill models).
+env (both from `tests/helpers.py`); the runs share one artifact store per test session (tiny
+datasets and skill models).
 """
 
 from __future__ import annotations
@@ -20,38 +21,27 @@ from algorithms.common.numpy_mlp import NumpyMLP
 from algorithms.common.ppo import gae, gae_over_episodes
 from algorithms.common.rnd import RND, NumpyRND, refinement_weight
 from algorithms.dsr import DSR, DSRConfig
-from algorithms.hierarchical import HierarchicalPPO
 from algorithms.registry import get_algorithm
 from algorithms.reskill import ReSkillConfig, residual_gate
-from algorithms.skills.config import resolve_skill_config
-from algorithms.skills.model import SkillModel
 from benchmark.__main__ import main
 from benchmark.context import RunContext
 from benchmark.plan import expand
 from benchmark.runner import RunOptions, run_cell
 from benchmark.spec import load_suite, validate_suite
 from benchmark.store import RunFolder
-from tests.conftest import stop_after_resets
-from tests.test_runner import eval_table
-from tests.test_spirl import ACT_DIM, OBS_DIM, ToyEnv
+from tests.helpers import (
+    ACT_DIM,
+    OBS_DIM,
+    TINY_HIERARCHICAL,
+    ToyEnv,
+    eval_table,
+    hierarchical_suite,
+    make_hierarchical,
+    train_on_toy,
+    untrained_reskill_skills,
+)
 
 H = 10
-TINY_SKILLS: dict[str, Any] = {
-    "dataset_episodes": 12,
-    "epochs": 1,
-    "batch_size": 16,
-    "validation_segments": 50,
-    "encoder_hidden": 32,
-    "decoder_hidden": [32, 32],
-    "flow_hidden": 32,
-}
-TINY: dict[str, Any] = {
-    "skills": {"preset": "reskill", "overrides": TINY_SKILLS},
-    "hl_steps_per_epoch": 6,
-    "hidden_sizes": [16, 16],
-    "train_pi_iters": 5,
-    "train_v_iters": 5,
-}
 FAMILY = ["reskill", "dsr", "direct_refinement", "direct_refinement_decoder", "no_refinement"]
 RESKILL_TASKS = [
     "reskill/table_cleanup",
@@ -59,28 +49,6 @@ RESKILL_TASKS = [
     "reskill/pyramid_stack",
     "reskill/complex_hook",
 ]
-
-
-def untrained_skills(seed: int = 0) -> SkillModel:
-    torch.manual_seed(seed)
-    model = SkillModel(OBS_DIM, ACT_DIM, resolve_skill_config("reskill", TINY_SKILLS))
-    return model.eval()
-
-
-def make(name: str, seed: int = 0, **changes: Any) -> HierarchicalPPO:
-    entry = get_algorithm(name)
-    config = entry.make_config({**TINY, **changes})
-    env = ToyEnv()
-    algo = entry.cls(
-        config,
-        env.observation_space,
-        env.action_space,
-        seed,
-        torch.device("cpu"),
-        untrained_skills(),
-    )
-    assert isinstance(algo, HierarchicalPPO)
-    return algo
 
 
 class ActionRecorder(gym.Wrapper[Any, Any, Any, Any]):
@@ -103,13 +71,6 @@ class ActionRecorder(gym.Wrapper[Any, Any, Any, Any]):
         return result
 
 
-def train_on_toy(algo: HierarchicalPPO, budget: int) -> tuple[RunContext, ToyEnv]:
-    env = ToyEnv()
-    ctx = RunContext.standalone(env, seed=0, budget=budget)
-    algo.train(ctx)
-    return ctx, env
-
-
 # ---- GAE over skill-level transitions ----------------------------------------------------
 
 
@@ -118,7 +79,7 @@ def test_ta_mdp_gae_with_gamma_h_matches_a_hand_computation():
     limit (bootstrapped). DSR's TA-MDP transition returns (the discounted option; the default sum
     is in tests/test_dsr.py), discounts γ^h and GAE by hand."""
     gamma, lam = 0.9, 0.8
-    algo = make("dsr", gamma=gamma, lam=lam, ta_reward="discounted")
+    algo = make_hierarchical("dsr", gamma=gamma, lam=lam, ta_reward="discounted")
     lengths = np.array([10, 10, 4])
     rewards = np.zeros(24)
     rewards[[0, 9, 12, 23]] = [1.0, 2.0, 3.0, 4.0]
@@ -152,7 +113,7 @@ def test_ta_mdp_gae_with_gamma_h_matches_a_hand_computation():
     )
 
     # The ablation's γ̃ = γ per skill step, and a termination (no bootstrap).
-    ablation = make("dsr", gamma=gamma, ta_discount="gamma", ta_reward="discounted")
+    ablation = make_hierarchical("dsr", gamma=gamma, ta_discount="gamma", ta_reward="discounted")
     assert ablation.ta_transitions(data)[1] == pytest.approx([0.9, 0.9, 0.9])
     adv_t, _ = gae(returns, values, discounts, 0.0, lam)
     adv_e, _ = gae_over_episodes(returns, values, discounts, np.array([0, 0, 1]), np.zeros(3), lam)
@@ -208,7 +169,7 @@ def test_rnd_error_is_small_on_trained_inputs_and_large_on_new_ones():
 
 
 def test_dsr_weights_come_from_the_rnd_error():
-    algo = make("dsr", hl_steps_per_epoch=1000)  # no update: one RND throughout
+    algo = make_hierarchical("dsr", hl_steps_per_epoch=1000)  # no update: one RND throughout
     train_on_toy(algo, 45)
     assert isinstance(algo, DSR) and algo.rnd_copy is not None
     x = np.stack(algo.rollout.steps["residual_input"])
@@ -233,7 +194,7 @@ def test_rnd_calibrate_sets_the_mean_error_and_the_numpy_copy_keeps_it():
 
 def test_dsr_epoch_mean_scale_divides_the_error_by_the_last_epochs_mean():
     # A gentle mapping (k = −1), so that the weights are not all saturated at 0 or 1.
-    algo = make("dsr", rnd_error_scale="epoch_mean", rnd_k=-1.0, hl_steps_per_epoch=6)
+    algo = make_hierarchical("dsr", rnd_error_scale="epoch_mean", rnd_k=-1.0, hl_steps_per_epoch=6)
     train_on_toy(algo, 150)  # three epochs of 6 skills (60 env steps), and part of a fourth
     assert isinstance(algo, DSR) and algo.epochs_done >= 2 and algo.rnd_copy is not None
     rnd = algo.modules["rnd"]
@@ -250,7 +211,7 @@ def test_dsr_epoch_mean_scale_divides_the_error_by_the_last_epochs_mean():
 
 
 def test_direct_refinement_weight_is_one_and_no_refinement_keeps_the_decoded_action():
-    direct = make("direct_refinement", hl_steps_per_epoch=1000)
+    direct = make_hierarchical("direct_refinement", hl_steps_per_epoch=1000)
     train_on_toy(direct, 45)
     assert direct.rollout.num_steps > 0 and set(direct.rollout.steps["weight"]) == {1.0}
     assert "rnd" not in direct.modules and direct.residual is not None
@@ -259,7 +220,7 @@ def test_direct_refinement_weight_is_one_and_no_refinement_keeps_the_decoded_act
 
     # NoRefinement: no residual at all, and every executed action is the decoder's (clipped) for
     # the skill active at that step. No update within the run, so the rollout keeps every skill.
-    frozen = make("no_refinement", hl_steps_per_epoch=1000)
+    frozen = make_hierarchical("no_refinement", hl_steps_per_epoch=1000)
     assert frozen.residual is None and "rnd" not in frozen.modules
     recorder = ActionRecorder(ToyEnv())
     frozen.train(RunContext.standalone(recorder, seed=0, budget=125))
@@ -292,7 +253,9 @@ def test_reskill_gate_follows_its_schedule():
     # In training, every step of a skill uses the gate at the env-step count of the skill's start,
     # divided by ReSkill's worker count (C and k count one worker's steps): with 2 workers and
     # C = 20 per worker the gate is ½ at the run's 40th env step.
-    algo = make("reskill", gate_c=20.0, gate_k=0.1, gate_workers=2, hl_steps_per_epoch=1000)
+    algo = make_hierarchical(
+        "reskill", gate_c=20.0, gate_k=0.1, gate_workers=2, hl_steps_per_epoch=1000
+    )
     train_on_toy(algo, 150)
     skills, weights = algo.rollout.skills, algo.rollout.steps["weight"]
     # The toy env's episodes start at known global steps; skills start every H steps within them.
@@ -316,7 +279,7 @@ def test_reskill_gate_follows_its_schedule():
 
 @pytest.mark.parametrize("name", FAMILY)
 def test_budget_counts_env_steps_and_the_high_level_acts_every_h_steps(name):
-    algo = make(name)
+    algo = make_hierarchical(name)
     hl_steps: list[int] = []
     choose = algo.choose_skill
     env = ToyEnv()
@@ -342,7 +305,7 @@ def test_budget_counts_env_steps_and_the_high_level_acts_every_h_steps(name):
 
 def test_updates_change_both_levels_and_the_weights_stay_finite():
     for name in ("reskill", "dsr"):
-        algo = make(name)
+        algo = make_hierarchical(name)
         before = {k: [p.clone() for p in m.parameters()] for k, m in algo.modules.items()}
         train_on_toy(algo, 200)
         for key in ("hl_policy", "hl_value", "residual"):
@@ -374,7 +337,7 @@ def test_numpy_copies_compute_what_the_torch_networks_do():
 
 
 def test_eval_policy_is_deterministic_and_a_snapshot():
-    algo = make("dsr")
+    algo = make_hierarchical("dsr")
     policy = algo.eval_policy()
     obs = np.linspace(-1, 1, OBS_DIM).astype(np.float32)
     policy.reset()
@@ -431,17 +394,6 @@ def test_registry_entries_defaults_and_presets():
 # ---- runs --------------------------------------------------------------------------------
 
 
-def hierarchical_suite(algorithms: list[str], tasks: list[str], budget: int, interval: int) -> dict:
-    return {
-        "name": "hierarchical-test",
-        "tasks": tasks,
-        "algorithms": {name: TINY for name in algorithms},
-        "seeds": [0],
-        "budget": budget,
-        "eval": {"interval": interval, "episodes": 1},
-    }
-
-
 @pytest.mark.parametrize(
     ("name", "changes"),
     [
@@ -452,10 +404,10 @@ def hierarchical_suite(algorithms: list[str], tasks: list[str], budget: int, int
     ],
 )
 def test_checkpoint_resume_gives_the_same_evaluation_rows(
-    name, changes, write_suite, tmp_path, artifacts
+    name, changes, write_suite, tmp_path, artifacts, stop_after_resets
 ):
     raw = hierarchical_suite([name], ["reskill/place_multigoal"], 400, 100)
-    raw["algorithms"][name] = {**TINY, **changes}
+    raw["algorithms"][name] = {**TINY_HIERARCHICAL, **changes}
     suite = load_suite(write_suite(raw))
     [cell] = expand(suite)
     options = RunOptions(artifacts=artifacts)
@@ -509,7 +461,7 @@ def test_gaussian_policy_density_matches_torch_distributions():
 
 @pytest.mark.parametrize("name", FAMILY)
 def test_high_level_samples_carry_their_policy_log_density(name):
-    algo = make(name)
+    algo = make_hierarchical(name)
     obs = np.random.default_rng(0).normal(size=OBS_DIM).astype(np.float32)
     n, log_prob, z = algo.choose_skill(obs)
     expected = algo.hl_policy.log_prob(torch.as_tensor(obs)[None], torch.as_tensor(n)[None])
@@ -523,7 +475,7 @@ def test_low_level_numpy_sampling_has_the_policy_density():
 
     torch.manual_seed(0)
     policy = GaussianPolicy(OBS_DIM + 4 + ACT_DIM, ACT_DIM, (8,), -0.5, (0.2, 1.0))
-    low = LowLevel(untrained_skills(), policy)
+    low = LowLevel(untrained_reskill_skills(), policy)
     rng = np.random.default_rng(0)
     x = rng.normal(size=OBS_DIM + 4 + ACT_DIM).astype(np.float32)
     noise = rng.normal(size=ACT_DIM).astype(np.float32)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from benchmark.plan import expand
 from benchmark.spec import validate_suite
 from benchmark.variants import BASE_VARIANT
-from tests.conftest import small_suite
+from tests.helpers import small_suite
 
 
 def cells_of(**changes):

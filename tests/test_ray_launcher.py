@@ -14,8 +14,7 @@ from pathlib import Path
 import pytest
 
 from benchmark.__main__ import main
-from tests.conftest import small_suite
-from tests.test_runner import _checkpoint_step, episode_table, eval_table, only_run
+from tests.helpers import checkpoint_step, episode_table, eval_table, only_run, small_suite
 
 pytest.importorskip("ray", reason="the Ray launcher is an optional extra: pip install -e '.[ray]'")
 
@@ -93,7 +92,7 @@ def test_ray_worker_killed_mid_run_retries_and_resumes_to_identical_rows(write_s
         folder, worker = None, None
         while time.monotonic() < deadline and process.poll() is None:
             folders = [p for p in results.glob("*") if p.is_dir()] if results.exists() else []
-            if folders and _checkpoint_step(folders[0]) >= 200:
+            if folders and checkpoint_step(folders[0]) >= 200:
                 folder = folders[0]
                 workers = [p for p in _descendants(process.pid) if _title(p) == "ray::_remote_run"]
                 assert len(workers) == 1, f"expected one worker running the cell, got {workers}"
@@ -113,7 +112,7 @@ def test_ray_worker_killed_mid_run_retries_and_resumes_to_identical_rows(write_s
         while not _gone(worker) and time.monotonic() < gone_by:
             time.sleep(0.01)
         assert _gone(worker), "the killed worker is still running"
-        killed_at = _checkpoint_step(folder)  # the killed worker's last checkpoint, now fixed
+        killed_at = checkpoint_step(folder)  # the killed worker's last checkpoint, now fixed
         assert not (folder / "done.json").exists(), "the run finished before it could be killed"
 
         # the uninterrupted local run, here while Ray retries the task

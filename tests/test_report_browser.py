@@ -12,7 +12,7 @@ import pytest
 from PIL import Image
 
 from benchmark.report import ReportOptions, generate_report
-from benchmark.report.synthetic import (
+from tests.synthetic_results import (
     SyntheticSuite,
     default_tasks,
     level_curve,

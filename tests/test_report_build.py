@@ -17,13 +17,13 @@ from rliable import metrics
 from benchmark.report import ReportOptions, add_report_command, generate_report, load_results
 from benchmark.report import aggregates as agg
 from benchmark.report.published import reference_lines
-from benchmark.report.synthetic import (
+from benchmark.tasks.base import Reference, Score
+from tests.synthetic_results import (
     SyntheticSuite,
     SyntheticTask,
     synthetic_lookup,
     write_synthetic_results,
 )
-from benchmark.tasks.base import Reference, Score
 
 FAST = {"reps": 300, "profile_reps": 100, "task_reps": 300, "curve_reps": 100}
 

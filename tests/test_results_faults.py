@@ -11,7 +11,7 @@ import pytest
 from benchmark import store
 from benchmark.__main__ import main
 from benchmark.store import RunFolder
-from tests.conftest import small_suite
+from tests.helpers import small_suite
 
 
 def _run(path, results, *extra):

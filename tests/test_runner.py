@@ -22,27 +22,16 @@ from benchmark.plan import expand
 from benchmark.runner import run_cell
 from benchmark.spec import load_suite
 from benchmark.store import EpisodeLog, RunFolder, read_episode_rows
-from tests.conftest import RandomActingAlgorithm, small_suite, stop_after_resets
+from tests.helpers import (
+    RandomActingAlgorithm,
+    checkpoint_step,
+    episode_table,
+    eval_table,
+    only_run,
+    small_suite,
+)
 
 REPO = Path(__file__).resolve().parent.parent
-
-
-def eval_table(folder: Path) -> list[str]:
-    """evals.csv without its wall_time column (the only column that measures the machine)."""
-    lines = (folder / "evals.csv").read_text().splitlines()
-    header = lines[0].split(",")
-    keep = [i for i, name in enumerate(header) if name != "wall_time"]
-    return [",".join(line.split(",")[i] for i in keep) for line in lines]
-
-
-def episode_table(folder: Path) -> str:
-    """episodes.csv as text (it has no column that measures the machine)."""
-    return (folder / "episodes.csv").read_text()
-
-
-def only_run(results: Path) -> Path:
-    [folder] = [p for p in results.iterdir() if p.is_dir()]
-    return folder
 
 
 class NaNConfig(AlgorithmConfig):
@@ -118,7 +107,7 @@ def test_second_run_of_finished_suite_does_no_work(write_suite, tmp_path, capsys
     assert {p: p.stat().st_mtime_ns for p in folder.rglob("*")} == before
 
 
-def test_stop_request_checkpoints_and_resume_matches(write_suite, tmp_path):
+def test_stop_request_checkpoints_and_resume_matches(write_suite, tmp_path, stop_after_resets):
     suite = load_suite(write_suite(small_suite(budget=1000)))
     [cell] = expand(suite)
     full = run_cell(cell, tmp_path / "full" / cell.folder_name)
@@ -138,14 +127,6 @@ def test_stop_request_checkpoints_and_resume_matches(write_suite, tmp_path):
     ).read_text()
     sessions = json.loads(RunFolder(folder).provenance.read_text())["sessions"]
     assert [s["resumed_at_step"] for s in sessions] == [0, 600]
-
-
-def _checkpoint_step(folder: Path) -> int:
-    try:
-        header = (folder / "checkpoint.pt").open("rb").readline()
-        return int(json.loads(header)["step"])
-    except (OSError, ValueError, KeyError):
-        return 0
 
 
 def test_sigkill_mid_run_resumes_to_identical_rows(write_suite, tmp_path):
@@ -175,7 +156,7 @@ def test_sigkill_mid_run_resumes_to_identical_rows(write_suite, tmp_path):
     folder = None
     while time.monotonic() < deadline:
         folders = [p for p in results.glob("*") if p.is_dir()] if results.exists() else []
-        if folders and _checkpoint_step(folders[0]) >= 800:
+        if folders and checkpoint_step(folders[0]) >= 800:
             folder = folders[0]
             break
         time.sleep(0.05)
@@ -269,7 +250,7 @@ if "test_annotating" not in ALGORITHMS:
                 ctx.annotate_episode({"last_step": ctx.steps, "parity": ctx.steps % 2})
 
 
-def test_episode_extras_are_columns_and_survive_a_stop(write_suite, tmp_path):
+def test_episode_extras_are_columns_and_survive_a_stop(write_suite, tmp_path, stop_after_resets):
     suite = load_suite(write_suite(small_suite(algorithms={"test_annotating": {}}, budget=1000)))
     [cell] = expand(suite)
     full = run_cell(cell, tmp_path / "full" / cell.folder_name)

@@ -15,9 +15,9 @@ import benchmark.skills as skills
 from algorithms.skills.config import resolve_skill_config
 from algorithms.skills.training import TrainingInterrupted
 from benchmark.artifacts import ArtifactStore, CorruptArtifact
-from benchmark.datasets.synthetic import synthetic_dataset
 from benchmark.skills import build_skills
 from benchmark.skills_cli import add_skills_command
+from tests.synthetic_datasets import synthetic_dataset
 
 TINY = {"epochs": 3, "lr": 1e-3, "flow_hidden": 32, "encoder_hidden": 32, "batch_size": 64}
 

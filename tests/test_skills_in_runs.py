@@ -13,7 +13,7 @@ from algorithms.skills.config import SkillSelection
 from algorithms.skills.model import SkillModel
 from benchmark.__main__ import main
 from benchmark.spec import SuiteError, validate_suite
-from tests.conftest import RandomActingAlgorithm
+from tests.helpers import RandomActingAlgorithm
 
 TINY_SKILLS = {
     "dataset_episodes": 12,

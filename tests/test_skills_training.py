@@ -13,8 +13,8 @@ from algorithms.skills.config import resolve_skill_config
 from algorithms.skills.model import SkillModel
 from algorithms.skills.segments import SegmentData
 from benchmark.artifacts import ArtifactStore
-from benchmark.datasets.synthetic import synthetic_dataset, write_synthetic_dataset
 from benchmark.skills import build_skills, open_segments, read_curves
+from tests.synthetic_datasets import synthetic_dataset, write_synthetic_dataset
 
 # Every window each epoch: the fit needs a few hundred iterations, which one window per episode
 # of 300 episodes would take ~150 epochs (and as many validation passes) to reach.

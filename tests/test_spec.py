@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from benchmark.__main__ import main
 from benchmark.plan import expand
 from benchmark.spec import SuiteError, load_suite, validate_suite
-from tests.conftest import small_suite
+from tests.helpers import small_suite
 
 
 def problems_of(path: Path, *set_values: str) -> list[tuple[str, str]]:

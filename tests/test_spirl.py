@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import pytest
 import torch
@@ -34,8 +33,7 @@ from benchmark.plan import expand
 from benchmark.runner import RunOptions, run_cell
 from benchmark.spec import load_suite, validate_suite
 from benchmark.store import RunFolder
-from tests.conftest import stop_after_resets
-from tests.test_runner import eval_table
+from tests.helpers import ACT_DIM, OBS_DIM, ToyEnv, eval_table
 
 TINY_SKILLS: dict[str, Any] = {
     "dataset_episodes": 12,
@@ -54,7 +52,7 @@ TINY_SPIRL: dict[str, Any] = {
     "critic_hidden_sizes": [32, 32],
     "log_interval": 2,
 }
-OBS_DIM, ACT_DIM, H = 6, 3, 10
+H = 10
 RESKILL_TASKS = [
     "reskill/table_cleanup",
     "reskill/slippery_push",
@@ -69,38 +67,6 @@ def untrained_skills(seed: int = 0) -> SkillModel:
     torch.manual_seed(seed)
     config = resolve_skill_config("spirl", TINY_SKILLS)
     return SkillModel(OBS_DIM, ACT_DIM, config).eval()
-
-
-class ToyEnv(gym.Env[np.ndarray, np.ndarray]):
-    """Reward 1 per step; terminates with probability 0.08 per step, truncates at 23 steps (not a
-    multiple of H), and records the global step at which each episode started."""
-
-    observation_space = gym.spaces.Box(-np.inf, np.inf, (OBS_DIM,), np.float32)
-    action_space = gym.spaces.Box(-1.0, 1.0, (ACT_DIM,), np.float32)
-
-    def __init__(self) -> None:
-        self.total_steps = 0
-        self.t = 0
-        self.episode_starts: list[int] = []
-        self.episode_lengths: list[int] = []
-
-    def _obs(self) -> np.ndarray:
-        return self.np_random.normal(size=OBS_DIM).astype(np.float32)
-
-    def reset(self, *, seed: int | None = None, options: Any = None) -> tuple[np.ndarray, dict]:
-        super().reset(seed=seed)
-        if self.episode_starts:
-            self.episode_lengths.append(self.t)
-        self.episode_starts.append(self.total_steps)
-        self.t = 0
-        return self._obs(), {}
-
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        assert self.action_space.contains(np.asarray(action, dtype=np.float32))
-        self.total_steps += 1
-        self.t += 1
-        terminated = bool(self.np_random.random() < 0.08)
-        return self._obs(), 1.0, terminated, self.t >= 23, {}
 
 
 class TimeLimitEnv(ToyEnv):
@@ -490,7 +456,9 @@ def spirl_suite(tasks: list[str], budget: int, interval: int) -> dict[str, Any]:
     }
 
 
-def test_checkpoint_resume_gives_the_same_evaluation_rows(write_suite, tmp_path, artifacts):
+def test_checkpoint_resume_gives_the_same_evaluation_rows(
+    write_suite, tmp_path, artifacts, stop_after_resets
+):
     suite = load_suite(write_suite(spirl_suite(["reskill/place_multigoal"], 200, 50)))
     [cell] = expand(suite)
     options = RunOptions(artifacts=artifacts)

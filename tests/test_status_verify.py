@@ -9,7 +9,7 @@ import pytest
 from benchmark import provenance
 from benchmark.__main__ import main
 from benchmark.store import RunFolder, read_json
-from tests.conftest import small_suite
+from tests.helpers import small_suite
 
 
 @pytest.fixture

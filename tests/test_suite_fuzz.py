@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from benchmark.__main__ import main
 from benchmark.launchers import local
-from tests.conftest import small_suite
+from tests.helpers import small_suite
 
 _scalars = st.one_of(
     st.none(),

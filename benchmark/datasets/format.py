@@ -1,6 +1,6 @@
 """The on-disk format of a demonstration dataset: its files, their columns, write, read, verify.
 
-Every dataset folder (a collected family's artifact, the synthetic test data, a cost probe's
+Every dataset folder (a collected family's artifact, the tests' synthetic data, a cost probe's
 scratch data) is written by `write_dataset` and read by `read_dataset` or `open_steps`:
 
 | file | content |

@@ -1,5 +1,5 @@
-"""A synthetic demonstration dataset (tests, benchmarks): a toy process with hidden 2-d skills,
-written in the dataset format like a collected family's."""
+"""A synthetic demonstration dataset for the tests: a toy process with hidden 2-d skills, written
+in the dataset format like a collected family's."""
 
 from __future__ import annotations
 

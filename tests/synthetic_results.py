@@ -1,4 +1,5 @@
-"""Synthetic results folders with known score distributions (for tests and the benchmark).
+"""Synthetic results folders with known score distributions (for the tests and
+`benchmarks/bench_report.py`).
 
 `write_synthetic_results` writes what `python -m benchmark run` would: `suite.json` and one run
 folder per cell (config.yaml, provenance.json, evals.csv, done.json or failed.json), with the
