@@ -42,7 +42,6 @@ measures.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import functools
 import heapq
 import json
@@ -767,8 +766,8 @@ class Build:
 
 
 def required_builds(cells: Sequence[ResolvedRun], store: ArtifactStore) -> list[Build]:
-    """The datasets and skill models the cells need, in the order cells first need them (as the
-    runner's `skill_artifact` finds them: a dataset, then the skill model trained on it).
+    """The datasets and skill models the cells need, in the order cells first need them: the
+    launch's artifact plan (`benchmark.artifact_plan`), with what pricing each build takes.
 
     Args:
         cells: the cells to run.
@@ -777,50 +776,36 @@ def required_builds(cells: Sequence[ResolvedRun], store: ArtifactStore) -> list[
     Returns:
         One `Build` per artifact, with how many of the cells need it and whether it exists.
     """
-    from algorithms.registry import get_algorithm
-    from algorithms.skills.config import SkillSelection
-    from benchmark.datasets.artifact import dataset_path
-    from benchmark.skills import skill_key
-    from benchmark.tasks import get_task
+    from benchmark.artifact_plan import PlannedSkillModel, plan_artifacts
 
-    builds: dict[Path, Build] = {}
-    counts: dict[Path, int] = defaultdict(int)
+    plan = plan_artifacts(cells, store)
+    first_model: dict[Path, PlannedSkillModel] = {}
+    for model in plan.skill_models.values():
+        first_model.setdefault(model.dataset.path, model)
+    task_of = {cell.folder_name: cell.task for cell in cells}
     spaces: dict[str, tuple[int, int]] = {}
-    for cell in cells:
-        entry = get_algorithm(cell.algorithm)
-        if not entry.cls.needs_skills:
-            continue
-        task = get_task(cell.task)
-        config = entry.config_class.model_validate(cell.algorithm_config)
-        selection = getattr(config, "skills", None)
-        if task.data_family is None or not isinstance(selection, SkillSelection):
-            continue  # the run fails at its start (the runner says why); nothing to build
-        if cell.task not in spaces:
-            shape = env_shape(cell.task)
-            spaces[cell.task] = (int(shape["observation"][0]), int(shape["action"][0]))
-        obs_dim, act_dim = spaces[cell.task]
-        skills = selection.resolve()
-        family = task.data_family
-        data = dataset_path(store, family, skills.dataset_episodes, skills.dataset_seed)
-        model = store.path("skills", skill_key(data, skills))
-        common: dict[str, Any] = {
-            "family": family,
-            "skill_config": skills,
-            "dataset": data,
-            "obs_dim": obs_dim,
-            "act_dim": act_dim,
-        }
-        if data not in builds:
-            what = f"{family} demonstrations, {skills.dataset_episodes:,} episodes"
-            builds[data] = Build("datasets", data, what, (data / MANIFEST).exists(), **common)
-        if model not in builds:
-            what = f"{selection.preset} skill model on {family}, {skills.epochs} epochs" + (
-                f" x {skills.epoch_cycles} cycles" if skills.epoch_cycles > 1 else ""
+    builds = []
+    for artifact in plan.artifacts:
+        model = artifact if isinstance(artifact, PlannedSkillModel) else first_model[artifact.path]
+        task = task_of[plan.users[artifact.path][0]]  # the first cell needing it, as it runs
+        if task not in spaces:
+            shape = env_shape(task)
+            spaces[task] = (int(shape["observation"][0]), int(shape["action"][0]))
+        builds.append(
+            Build(
+                artifact.kind,
+                artifact.path,
+                artifact.what,
+                (artifact.path / MANIFEST).exists(),
+                family=model.family,
+                skill_config=model.config,
+                dataset=model.dataset.path,
+                obs_dim=spaces[task][0],
+                act_dim=spaces[task][1],
+                cells=len(plan.users[artifact.path]),
             )
-            builds[model] = Build("skills", model, what, (model / MANIFEST).exists(), **common)
-        counts[data] += 1
-        counts[model] += 1
-    return [dataclasses.replace(b, cells=counts[path]) for path, b in builds.items()]
+        )
+    return builds
 
 
 def skill_iterations(

@@ -22,7 +22,7 @@ import torch
 from algorithms.base import Algorithm, AlgorithmConfig
 from algorithms.registry import get_algorithm
 from benchmark import provenance
-from benchmark.artifacts import ArtifactStore
+from benchmark.artifacts import MANIFEST, ArtifactStore, verify
 from benchmark.context import BudgetEnv, RunContext
 from benchmark.evaluation import evaluate
 from benchmark.resolved import ResolvedRun
@@ -62,6 +62,9 @@ class RunOptions:
     """Keep the last checkpoint after the run finishes (it holds the replay buffer: large)."""
     artifacts: Path = Path("artifacts")
     """The artifact store that datasets and skill models are taken from, or built into."""
+    build_artifacts: bool = True
+    """Build a missing skill model (and its dataset) at the run's start. Launchers build every
+    planned artifact before the cells and pass False: a cell then only loads."""
 
 
 def resolve_device(name: str) -> torch.device:
@@ -103,7 +106,7 @@ def run_cell(
             )
     else:
         run.write_run(resolved)
-    session = _Session(resolved, run, progress, should_stop, options.artifacts)
+    session = _Session(resolved, run, progress, should_stop, options)
     try:
         session.execute(options.keep_checkpoint)
     except RunInterrupted:
@@ -132,10 +135,11 @@ class _Session:
         run: RunFolder,
         progress: ProgressFn | None,
         should_stop: Callable[[], bool],
-        artifacts: Path,
+        options: RunOptions,
     ) -> None:
         self.resolved = resolved
-        self.artifacts = artifacts
+        self.artifacts = options.artifacts
+        self.build_artifacts = options.build_artifacts
         self.run = run
         self.progress = progress
         self.should_stop = should_stop
@@ -238,26 +242,25 @@ class _Session:
             self.run.checkpoint.unlink()
 
     def _skill_model(self, task: TaskSpec, config: AlgorithmConfig, device: torch.device) -> Any:
-        """The trained skill model an algorithm with `needs_skills` asked for (built on demand)."""
-        from algorithms.skills.config import SkillSelection
-        from benchmark.skills import get_skill_model
+        """The trained skill model an algorithm with `needs_skills` asked for: the planned
+        artifact, verified, then loaded (built first only where no launcher did)."""
+        from algorithms.skills.model import SkillModel
+        from benchmark.artifact_plan import build_artifact, plan_skill_model, skill_selection
 
-        selection = getattr(config, "skills", None)
-        if not isinstance(selection, SkillSelection):
-            raise TypeError(
-                f"{type(config).__name__} needs skills but has no `skills: SkillSelection` field"
-            )
-        if task.data_family is None:
-            raise ValueError(
-                f"task {task.name!r} has no demonstration-data family to learn skills from"
-            )
-        return get_skill_model(
-            task.data_family,
-            selection.preset,
-            selection.overrides,
-            ArtifactStore(self.artifacts),
-            device=device,
-        )
+        selection = skill_selection(task, config)
+        assert task.data_family is not None
+        store = ArtifactStore(self.artifacts)
+        planned = plan_skill_model(task.data_family, selection, store)
+        if not (planned.path / MANIFEST).exists():
+            if not self.build_artifacts:
+                raise RuntimeError(
+                    f"{planned.kind}/{planned.hash} ({planned.what}) is missing: a launch builds "
+                    "it before its cells (its log says why that build failed)"
+                )
+            build_artifact(planned.dataset, store)
+            build_artifact(planned, store)
+        verify(planned.path)
+        return SkillModel.load(planned.path, device)
 
     # -- hooks called by the training env -----------------------------------------------------
 

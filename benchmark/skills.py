@@ -1,7 +1,7 @@
 """The skill stage of the pipeline: dataset artifact + `SkillConfig` -> skill-model artifact.
 
-    model = get_skill_model("blocks", "reskill", {"epochs": 50})   # what a run calls
     path = build_skills(dataset_dir, config, store)                # the stage itself
+    path = skill_artifact("blocks", config, store)                 # dataset first if missing
 
 The artifact lives in `root/skills/<hash>/`, where the hash covers the dataset artifact's hash, the
 full resolved `SkillConfig` and `SKILLS_FORMAT_VERSION`. `ArtifactStore.get_or_build` builds it
@@ -38,8 +38,7 @@ from typing import Any
 
 import torch
 
-from algorithms.skills.config import SkillConfig, resolve_skill_config
-from algorithms.skills.model import SkillModel
+from algorithms.skills.config import SkillConfig
 from algorithms.skills.segments import SegmentData
 from algorithms.skills.training import train_skills
 from benchmark.artifacts import ArtifactStore, verify
@@ -47,6 +46,8 @@ from benchmark.datasets.artifact import dataset_artifact
 from benchmark.datasets.format import open_steps
 from benchmark.store import atomic_write_bytes, atomic_write_text
 
+SKILLS_KIND = "skills"
+"""The artifact-store folder of the skill models."""
 SKILLS_FORMAT_VERSION = "2"
 """Part of every skill artifact's key; 2: the flow's `flow_coupling` (ReSkill's coupling, the
 new default) and the other fidelity fields were added, so no earlier model is reused."""
@@ -212,7 +213,7 @@ def build_skills(
     dataset_dir = Path(dataset_dir)
     verify(dataset_dir)  # a corrupt dataset is refused before anything is trained on it
     key = skill_key(dataset_dir, config)
-    final = store.path("skills", key)
+    final = store.path(SKILLS_KIND, key)
     resume_dir = final.parent / f".{final.name}.resume"
 
     def build(tmp: Path) -> None:
@@ -234,7 +235,7 @@ def build_skills(
         if progress:
             print(f"skills: built in {time.perf_counter() - started:.1f} s", file=sys.stderr)
 
-    return store.get_or_build("skills", key, build)
+    return store.get_or_build(SKILLS_KIND, key, build)
 
 
 def skill_artifact(
@@ -256,22 +257,3 @@ def skill_artifact(
         progress=progress,
     )
     return build_skills(dataset, config, store, progress=progress)
-
-
-def get_skill_model(
-    family: str,
-    preset: str = "reskill",
-    overrides: Mapping[str, Any] | None = None,
-    store: ArtifactStore | None = None,
-    *,
-    workers: int = 1,
-    progress: bool = False,
-    device: torch.device | str = "cpu",
-) -> SkillModel:
-    """The trained `SkillModel` of (family, preset + overrides), built on demand: what the runner
-    calls for an algorithm with `needs_skills`."""
-    config = resolve_skill_config(preset, overrides)
-    path = skill_artifact(
-        family, config, store or ArtifactStore("artifacts"), workers=workers, progress=progress
-    )
-    return SkillModel.load(path, device)

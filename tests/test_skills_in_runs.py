@@ -1,17 +1,27 @@
-"""A run of an algorithm that needs skills gets the trained skill model of its task's data family,
-built on demand into the artifact store (dataset, then skills) and reused by later runs."""
+"""A run of an algorithm that needs skills gets the trained skill model of its task's data family:
+a launch builds it into the artifact store (dataset, then skills) before its cells, once, and the
+cells (and later runs) load it; `run_cell` on its own builds it if it is missing."""
 
 from __future__ import annotations
 
+import io
+from pathlib import Path
 from typing import Any
 
 from pydantic import Field
+from rich.console import Console
 
 from algorithms.base import AlgorithmConfig, TrainContext
 from algorithms.registry import ALGORITHMS, register_algorithm
 from algorithms.skills.config import SkillSelection
 from algorithms.skills.model import SkillModel
 from benchmark.__main__ import main
+from benchmark.artifact_plan import plan_artifacts
+from benchmark.artifacts import ArtifactStore
+from benchmark.launchers.display import Display
+from benchmark.launchers.local import launch
+from benchmark.plan import expand
+from benchmark.runner import RunOptions, run_cell
 from benchmark.spec import SuiteError, validate_suite
 from tests.conftest import RandomActingAlgorithm
 
@@ -79,3 +89,70 @@ def test_skill_algorithm_on_a_task_without_data_family_is_refused():
         assert path == "tasks[0]" and "no demonstration-data family" in message
     else:
         raise AssertionError("a skill-based algorithm on gym/Pendulum-v1 validated")
+
+
+class _LoggedDisplay(Display):
+    """A display that logs its plain lines (and each built skill model's folder mtime)."""
+
+    def __init__(self, total: int, log: list[str], store: Path) -> None:
+        super().__init__(total, Console(file=io.StringIO()))
+        self.log, self.store, self.built_mtimes = log, store, {}
+
+    def _plain(self, line: str) -> None:
+        self.log.append(line)
+
+    def build_finished(self, name: str, status: str, detail: str) -> None:
+        self.built_mtimes[name] = (self.store / name).stat().st_mtime_ns
+        super().build_finished(name, status, detail)
+
+
+def test_a_launch_builds_a_shared_skill_model_once_before_any_cell(tmp_path, monkeypatch):
+    artifacts = tmp_path / "artifacts"
+    log: list[str] = []
+    original = ArtifactStore.get_or_build
+
+    def logged(self: ArtifactStore, kind: str, key: Any, build: Any) -> Path:
+        def logged_build(tmp: Path) -> None:
+            log.append(f"BUILD {kind}")
+            build(tmp)
+
+        return original(self, kind, key, logged_build)
+
+    monkeypatch.setattr(ArtifactStore, "get_or_build", logged)
+    cells = expand(validate_suite({**suite(), "seeds": [0, 1]}, "s.yaml"))
+    display = _LoggedDisplay(len(cells), log, artifacts)
+    summary = launch(cells, tmp_path / "r", 1, RunOptions(artifacts=artifacts), display)
+    assert summary.count("done") == 2
+    plan = plan_artifacts(cells, ArtifactStore(artifacts))
+    dataset, model = plan.artifacts  # one dataset, one skill model, both for the two cells
+    assert [len(plan.users[a.path]) for a in plan.artifacts] == [2, 2]
+    steps = [line.split()[0] + " " + line.split()[1] for line in log]
+    names = [c.folder_name for c in cells]
+    assert steps == [
+        f"building {dataset.kind}/{dataset.hash}",
+        "BUILD datasets",
+        f"built {dataset.kind}/{dataset.hash}",
+        f"building {model.kind}/{model.hash}",
+        "BUILD skills",
+        f"built {model.kind}/{model.hash}",
+        f"started {names[0]}",
+        f"done {names[0]}",
+        f"started {names[1]}",
+        f"done {names[1]}",
+    ]
+    name = f"{model.kind}/{model.hash}"
+    assert (artifacts / name).stat().st_mtime_ns == display.built_mtimes[name]  # only loaded
+
+
+def test_a_launched_cell_only_loads_its_skill_model_and_run_cell_alone_builds_it(tmp_path):
+    artifacts = tmp_path / "artifacts"
+    [cell] = expand(validate_suite(suite(), "s.yaml"))
+    launched = RunOptions(artifacts=artifacts, build_artifacts=False)
+    result = run_cell(cell, tmp_path / "a" / cell.folder_name, options=launched)
+    assert result.status == "failed" and "is missing: a launch builds it" in result.reason
+    assert not (artifacts / "skills").exists()
+    result = run_cell(
+        cell, tmp_path / "b" / cell.folder_name, options=RunOptions(artifacts=artifacts)
+    )
+    assert result.status == "done"
+    assert plan_artifacts([cell], ArtifactStore(artifacts)).missing() == []  # built there

@@ -1,7 +1,8 @@
 """The live progress display of a launch: cells done / running / failed, env steps done of the
 launch's total, the steps per second of all running runs, the time left, and per running run its
 env steps and steps per second. A live table on a terminal; plain lines in logs (CI, pipes): each
-start and end of a run, and the progress line every `PLAIN_SUMMARY_PERIOD_S` seconds.
+start and end of a run (and of each artifact built before the runs), and the progress line every
+`PLAIN_SUMMARY_PERIOD_S` seconds.
 
 The time left comes from the suite's cost model (`benchmark.cost`): the launcher hands the display
 the cells it will run with their predicted seconds (`expect`); running cells count at their
@@ -44,6 +45,8 @@ class Display:
         """Env steps of the cells finished in this launch."""
         self._steps_dropped = 0
         """Env steps that failed or interrupted cells will not take in this launch."""
+        self.building: str | None = None
+        """The artifact being built before the cells start (`build_started`)."""
 
     # -- context: start and stop the live view ----------------------------------------------
 
@@ -108,6 +111,18 @@ class Display:
                 self._steps_done += reached
                 self._steps_dropped += max(budget - reached, 0)
             self._plain(f"{status:<8} {name}" + (f": {reason}" if reason else ""))
+        self._refresh()
+
+    def build_started(self, name: str, what: str) -> None:
+        """An artifact's build began (`name`: kind/hash; `what`: what it is, for how many)."""
+        self.building = name
+        self._plain(f"{'building':<8} {name}  {what}")
+        self._refresh()
+
+    def build_finished(self, name: str, status: str, detail: str) -> None:
+        """An artifact's build ended (`status`: 'built' or 'failed'; `detail`: its time or why)."""
+        self.building = None
+        self._plain(f"{status:<8} {name}" + (" " if status == "built" else ": ") + detail)
         self._refresh()
 
     def stopping(self) -> None:
@@ -185,6 +200,8 @@ class Display:
         )
         if self.counts["interrupted"]:
             text += f", {self.counts['interrupted']} interrupted"
+        if self.building is not None:
+            text += f"; building {self.building}"
         if self.running or self._queued():
             text += f"; {self.progress_text()}"
         if self.stop_requested:

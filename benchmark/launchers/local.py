@@ -9,6 +9,7 @@ With `workers=1` the runs go in this process (no pool), with the same stop behav
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import multiprocessing
 import os
@@ -25,6 +26,7 @@ from typing import Any
 
 import torch
 
+from benchmark.artifact_plan import PlannedSkillModel, build_artifact, plan_artifacts
 from benchmark.artifacts import ArtifactStore
 from benchmark.cost import planned_work
 from benchmark.launchers.display import Display
@@ -98,6 +100,35 @@ def skip_finished(
     return todo
 
 
+def build_artifacts(cells: Sequence[ResolvedRun], store: ArtifactStore, display: Display) -> None:
+    """Build the missing artifacts the cells need (`benchmark.artifact_plan`), each once, before
+    any cell starts. A failed build is shown and the launch goes on: the cells needing it fail at
+    their start, saying that it is missing.
+
+    Args:
+        cells: the cells the launch runs.
+        store: the artifact store.
+        display: shows each build's start and end.
+    """
+    plan = plan_artifacts(cells, store)
+    failed: set[Path] = set()
+    for artifact in plan.missing():
+        name = f"{artifact.kind}/{artifact.hash}"
+        display.build_started(name, f"{artifact.what} (for {len(plan.users[artifact.path])} cells)")
+        started = time.monotonic()
+        try:
+            if isinstance(artifact, PlannedSkillModel) and artifact.dataset.path in failed:
+                raise RuntimeError(
+                    f"its dataset {artifact.dataset.kind}/{artifact.dataset.hash} was not built"
+                )
+            build_artifact(artifact, store)
+        except Exception as error:
+            failed.add(artifact.path)
+            display.build_finished(name, "failed", f"{type(error).__name__}: {error}")
+        else:
+            display.build_finished(name, "built", f"in {time.monotonic() - started:.1f} s")
+
+
 def record_result(
     summary: Summary,
     display: Display,
@@ -139,8 +170,11 @@ def launch(
     options = options or RunOptions()
     summary = Summary()
     todo = skip_finished(cells, results, summary, display)
-    display.expect(planned_work(todo, results, ArtifactStore(options.artifacts), workers), workers)
+    store = ArtifactStore(options.artifacts)
+    display.expect(planned_work(todo, results, store, workers), workers)
+    options = dataclasses.replace(options, build_artifacts=False)  # built here, before the cells
     with display:
+        build_artifacts(todo, store, display)
         if workers == 1:
             _launch_here(todo, results, options, display, summary)
         else:

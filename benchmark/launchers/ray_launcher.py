@@ -9,6 +9,7 @@ once asks every run to checkpoint at its next episode start and stop, twice canc
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,6 +22,7 @@ from benchmark.launchers.local import (
     TORCH_THREADS,
     Summary,
     _StopSignal,
+    build_artifacts,
     default_workers,
     record_result,
     show_progress,
@@ -99,7 +101,9 @@ def launch_ray(
             runtime_env={"env_vars": {"PYTHONPATH": str(Path(__file__).resolve().parents[2])}},
         )
     cpus = int(ray.cluster_resources().get("CPU", default_workers()))
-    display.expect(planned_work(todo, results, ArtifactStore(options.artifacts), cpus), cpus)
+    store = ArtifactStore(options.artifacts)
+    display.expect(planned_work(todo, results, store, cpus), cpus)
+    options = dataclasses.replace(options, build_artifacts=False)  # built on the driver first
     progress = Queue()
     stop: Any = ray.remote(num_cpus=0)(_StopFlag).remote()
 
@@ -110,35 +114,37 @@ def launch_ray(
     remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(_remote_run)
     pending: dict[Any, ResolvedRun] = {}
     try:
-        with display, _StopSignal(request_stop) as signal_:
-            for cell in todo:
-                ref = remote.remote(
-                    cell,
-                    str(cell.folder(results)),
-                    cell.folder_name,
-                    options,
-                    progress,
-                    stop,
-                )
-                pending[ref] = cell
-            while pending:
-                ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.2)
-                while True:
-                    try:
-                        name, message = progress.get_nowait()
-                    except Empty:
-                        break
-                    show_progress(display, name, message)
-                for ref in ready:
-
-                    def fetch(ref: Any = ref) -> RunResult:
-                        result: RunResult = ray.get(ref)
-                        return result
-
-                    record_result(
-                        summary, display, pending.pop(ref), results, fetch, "ray task lost"
+        with display:
+            build_artifacts(todo, store, display)  # on the driver, once; every node loads them
+            with _StopSignal(request_stop) as signal_:
+                for cell in todo:
+                    ref = remote.remote(
+                        cell,
+                        str(cell.folder(results)),
+                        cell.folder_name,
+                        options,
+                        progress,
+                        stop,
                     )
-            summary.interrupted = signal_.requested
+                    pending[ref] = cell
+                while pending:
+                    ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.2)
+                    while True:
+                        try:
+                            name, message = progress.get_nowait()
+                        except Empty:
+                            break
+                        show_progress(display, name, message)
+                    for ref in ready:
+
+                        def fetch(ref: Any = ref) -> RunResult:
+                            result: RunResult = ray.get(ref)
+                            return result
+
+                        record_result(
+                            summary, display, pending.pop(ref), results, fetch, "ray task lost"
+                        )
+                summary.interrupted = signal_.requested
     except KeyboardInterrupt:
         summary.interrupted = True
         for ref in pending:
