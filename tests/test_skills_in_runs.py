@@ -8,6 +8,7 @@ import io
 from pathlib import Path
 from typing import Any
 
+import torch
 from pydantic import Field
 from rich.console import Console
 
@@ -113,7 +114,7 @@ def test_a_launch_builds_a_shared_skill_model_once_before_any_cell(tmp_path, mon
 
     def logged(self: ArtifactStore, kind: str, key: Any, build: Any) -> Path:
         def logged_build(tmp: Path) -> None:
-            log.append(f"BUILD {kind}")
+            log.append(f"BUILD {kind} on {torch.get_num_threads()} thread(s)")
             build(tmp)
 
         return original(self, kind, key, logged_build)
@@ -126,14 +127,14 @@ def test_a_launch_builds_a_shared_skill_model_once_before_any_cell(tmp_path, mon
     plan = plan_artifacts(cells, ArtifactStore(artifacts))
     dataset, model = plan.artifacts  # one dataset, one skill model, both for the two cells
     assert [len(plan.users[a.path]) for a in plan.artifacts] == [2, 2]
-    steps = [line.split()[0] + " " + line.split()[1] for line in log]
+    steps = [line if line.startswith("BUILD") else " ".join(line.split()[:2]) for line in log]
     names = [c.folder_name for c in cells]
     assert steps == [
         f"building {dataset.kind}/{dataset.hash}",
-        "BUILD datasets",
+        "BUILD datasets on 1 thread(s)",
         f"built {dataset.kind}/{dataset.hash}",
         f"building {model.kind}/{model.hash}",
-        "BUILD skills",
+        "BUILD skills on 1 thread(s)",
         f"built {model.kind}/{model.hash}",
         f"started {names[0]}",
         f"done {names[0]}",

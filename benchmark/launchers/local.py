@@ -28,7 +28,7 @@ import torch
 
 from benchmark.artifact_plan import PlannedSkillModel, build_artifact, plan_artifacts
 from benchmark.artifacts import ArtifactStore
-from benchmark.cost import planned_work
+from benchmark.cost import one_torch_thread, planned_work
 from benchmark.launchers.display import Display
 from benchmark.resolved import ResolvedRun
 from benchmark.runner import RunOptions, RunResult, run_cell
@@ -121,7 +121,8 @@ def build_artifacts(cells: Sequence[ResolvedRun], store: ArtifactStore, display:
                 raise RuntimeError(
                     f"its dataset {artifact.dataset.kind}/{artifact.dataset.hash} was not built"
                 )
-            build_artifact(artifact, store)
+            with one_torch_thread():  # as in the runs: the thread count shapes the floats
+                build_artifact(artifact, store)
         except Exception as error:
             failed.add(artifact.path)
             display.build_finished(name, "failed", f"{type(error).__name__}: {error}")
