@@ -26,11 +26,6 @@ def dataset_key(family: str, episodes: int, seed: int, noise: bool = True) -> di
     return get_data_family(family).dataset_key(episodes, seed, noise)
 
 
-def dataset_path(store: ArtifactStore, family: str, episodes: int, seed: int) -> Path:
-    """Where the (noisy) dataset of (family, episodes, seed) lies in `store`, built or not."""
-    return store.path(DATASETS_KIND, dataset_key(family, episodes, seed))
-
-
 def dataset_artifact(
     family: str,
     store: ArtifactStore,

@@ -1,5 +1,8 @@
 """The local launcher: a spawn-context process pool, one run per worker, with a live display.
 
+First it builds the missing datasets and skill models the cells need (`benchmark.artifact_plan`),
+each once, in this process; then the runs start, and each only loads the ones it needs.
+
 Ctrl-C once: every running run checkpoints at its next episode start and stops; cells not started
 yet are not started. Ctrl-C twice: the workers are killed at once (their last checkpoints remain).
 Either way the next `benchmark run` of the suite resumes where this one left off.

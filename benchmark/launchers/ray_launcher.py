@@ -3,7 +3,9 @@
 It joins the cluster at `RAY_ADDRESS` when that is set, and otherwise starts a local one with a CPU
 per core. Each run is a task needing one CPU; a task whose worker is lost is retried (up to
 `MAX_RETRIES` times) and resumes from the run's last checkpoint, as any resumed run does, so the
-results folder must be on a filesystem every node sees. Ctrl-C behaves as with the local launcher:
+results folder must be on a filesystem every node sees. The missing artifacts the runs need
+(`benchmark.artifact_plan`) are built first, on the driver, into the artifact store, which must be
+on such a filesystem too: the runs only load them. Ctrl-C behaves as with the local launcher:
 once asks every run to checkpoint at its next episode start and stop, twice cancels at once.
 """
 
@@ -62,6 +64,34 @@ def _remote_run(
     )
 
 
+def _collect(
+    pending: dict[Any, ResolvedRun],
+    progress: Any,
+    display: Display,
+    summary: Summary,
+    results: Path,
+) -> None:
+    """Show the runs' progress and record each result as its task ends, until none is left."""
+    import ray
+    from ray.util.queue import Empty
+
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.2)
+        while True:
+            try:
+                name, message = progress.get_nowait()
+            except Empty:
+                break
+            show_progress(display, name, message)
+        for ref in ready:
+
+            def fetch(ref: Any = ref) -> RunResult:
+                result: RunResult = ray.get(ref)
+                return result
+
+            record_result(summary, display, pending.pop(ref), results, fetch, "ray task lost")
+
+
 class _StopFlag:
     """A tiny actor every run asks at each episode start whether to stop."""
 
@@ -80,7 +110,7 @@ def launch_ray(
 ) -> Summary:
     try:
         import ray
-        from ray.util.queue import Empty, Queue
+        from ray.util.queue import Queue
     except ImportError:
         raise RuntimeError("the Ray launcher needs ray: pip install -e '.[ray]'") from None
 
@@ -127,23 +157,7 @@ def launch_ray(
                         stop,
                     )
                     pending[ref] = cell
-                while pending:
-                    ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.2)
-                    while True:
-                        try:
-                            name, message = progress.get_nowait()
-                        except Empty:
-                            break
-                        show_progress(display, name, message)
-                    for ref in ready:
-
-                        def fetch(ref: Any = ref) -> RunResult:
-                            result: RunResult = ray.get(ref)
-                            return result
-
-                        record_result(
-                            summary, display, pending.pop(ref), results, fetch, "ray task lost"
-                        )
+                _collect(pending, progress, display, summary, results)
                 summary.interrupted = signal_.requested
     except KeyboardInterrupt:
         summary.interrupted = True
