@@ -3,12 +3,15 @@
 It joins the cluster at `RAY_ADDRESS` when that is set, and otherwise starts a local one with a CPU
 per core. Each run is a task needing one CPU; a task whose worker is lost is retried (up to
 `MAX_RETRIES` times) and resumes from the run's last checkpoint, as any resumed run does, so the
-results folder must be on a filesystem every node sees. Ctrl-C behaves as with the local launcher:
+results folder must be on a filesystem every node sees. The missing artifacts the runs need
+(`benchmark.artifact_plan`) are built first, on the driver, into the artifact store, which must be
+on such a filesystem too: the runs only load them. Ctrl-C behaves as with the local launcher:
 once asks every run to checkpoint at its next episode start and stop, twice cancels at once.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,6 +24,7 @@ from benchmark.launchers.local import (
     TORCH_THREADS,
     Summary,
     _StopSignal,
+    build_artifacts,
     default_workers,
     record_result,
     show_progress,
@@ -60,6 +64,34 @@ def _remote_run(
     )
 
 
+def _collect(
+    pending: dict[Any, ResolvedRun],
+    progress: Any,
+    display: Display,
+    summary: Summary,
+    results: Path,
+) -> None:
+    """Show the runs' progress and record each result as its task ends, until none is left."""
+    import ray
+    from ray.util.queue import Empty
+
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.2)
+        while True:
+            try:
+                name, message = progress.get_nowait()
+            except Empty:
+                break
+            show_progress(display, name, message)
+        for ref in ready:
+
+            def fetch(ref: Any = ref) -> RunResult:
+                result: RunResult = ray.get(ref)
+                return result
+
+            record_result(summary, display, pending.pop(ref), results, fetch, "ray task lost")
+
+
 class _StopFlag:
     """A tiny actor every run asks at each episode start whether to stop."""
 
@@ -78,7 +110,7 @@ def launch_ray(
 ) -> Summary:
     try:
         import ray
-        from ray.util.queue import Empty, Queue
+        from ray.util.queue import Queue
     except ImportError:
         raise RuntimeError("the Ray launcher needs ray: pip install -e '.[ray]'") from None
 
@@ -99,7 +131,9 @@ def launch_ray(
             runtime_env={"env_vars": {"PYTHONPATH": str(Path(__file__).resolve().parents[2])}},
         )
     cpus = int(ray.cluster_resources().get("CPU", default_workers()))
-    display.expect(planned_work(todo, results, ArtifactStore(options.artifacts), cpus), cpus)
+    store = ArtifactStore(options.artifacts)
+    display.expect(planned_work(todo, results, store, cpus), cpus)
+    options = dataclasses.replace(options, build_artifacts=False)  # built on the driver first
     progress = Queue()
     stop: Any = ray.remote(num_cpus=0)(_StopFlag).remote()
 
@@ -110,35 +144,21 @@ def launch_ray(
     remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(_remote_run)
     pending: dict[Any, ResolvedRun] = {}
     try:
-        with display, _StopSignal(request_stop) as signal_:
-            for cell in todo:
-                ref = remote.remote(
-                    cell,
-                    str(cell.folder(results)),
-                    cell.folder_name,
-                    options,
-                    progress,
-                    stop,
-                )
-                pending[ref] = cell
-            while pending:
-                ready, _ = ray.wait(list(pending), num_returns=1, timeout=0.2)
-                while True:
-                    try:
-                        name, message = progress.get_nowait()
-                    except Empty:
-                        break
-                    show_progress(display, name, message)
-                for ref in ready:
-
-                    def fetch(ref: Any = ref) -> RunResult:
-                        result: RunResult = ray.get(ref)
-                        return result
-
-                    record_result(
-                        summary, display, pending.pop(ref), results, fetch, "ray task lost"
+        with display:
+            build_artifacts(todo, store, display)  # on the driver, once; every node loads them
+            with _StopSignal(request_stop) as signal_:
+                for cell in todo:
+                    ref = remote.remote(
+                        cell,
+                        str(cell.folder(results)),
+                        cell.folder_name,
+                        options,
+                        progress,
+                        stop,
                     )
-            summary.interrupted = signal_.requested
+                    pending[ref] = cell
+                _collect(pending, progress, display, summary, results)
+                summary.interrupted = signal_.requested
     except KeyboardInterrupt:
         summary.interrupted = True
         for ref in pending:
