@@ -1057,6 +1057,179 @@ def cell_seconds(
     return rates.setup_s + train + evals * episodes * horizon / rates.eval_steps_per_s
 
 
+@dataclass
+class _Rates:
+    """The rates an estimate needs, by probe-key hash: known (cached or measured now: a dict, or
+    the failure message of a probe) and the probes still to run."""
+
+    store: ArtifactStore
+    probe: bool
+    known: dict[str, dict[str, Any] | str] = field(default_factory=dict)
+    jobs: dict[str, ProbeJob] = field(default_factory=dict)
+    cached_keys: set[str] = field(default_factory=set)
+
+    def need(
+        self,
+        kind: str,
+        key: dict[str, Any],
+        args: tuple[Any, ...],
+        label: str,
+        optional: bool = False,
+    ) -> str:
+        """Name the rate of probe `key`: from the cache, else a probe job (when probing)."""
+        name = content_hash(key)
+        if name in self.known or name in self.jobs:
+            return name
+        value = cached(self.store, key)
+        if value is not None:
+            self.known[name] = value
+            self.cached_keys.add(name)
+        elif self.probe:
+            self.jobs[name] = ProbeJob(kind, key, args, label, optional)
+        return name
+
+    def of(self, name: str | None) -> dict[str, Any] | None:
+        """The measured rate of `name` (None: unknown or its probe failed)."""
+        value = self.known.get(name) if name else None
+        return value if isinstance(value, dict) else None
+
+    def problems(self) -> list[str]:
+        """One line per failed probe."""
+        failed = {n: v for n, v in self.known.items() if isinstance(v, str)}
+        return sorted({f"probe failed: {self.jobs[n].label}: {v}" for n, v in failed.items()})
+
+
+@dataclass
+class _CellRates:
+    """Which probes give each cell's rates: (algorithm probe, env probe) per cell, and for a
+    variant config's probe, the first config's (borrowed once the probe budget is spent)."""
+
+    of_cell: dict[str, tuple[str, str]] = field(default_factory=dict)
+    sibling_of: dict[str, str] = field(default_factory=dict)
+
+
+def _need_cell_rates(
+    todo: Sequence[ResolvedRun], measured: Mapping[str, list[float]], rates: _Rates
+) -> _CellRates:
+    """Name the algorithm and env probes of every cell without finished runs to go by.
+
+    Args:
+        todo: the cells not done yet.
+        measured: finished-run seconds by cost key (those cells need no probe).
+        rates: where the needs are recorded.
+
+    Returns:
+        The probes of each cell, and which variant configs may borrow their first config's rates.
+    """
+    shapes: dict[str, dict[str, Any]] = {}
+    first_config: dict[str, str] = {}  # (algorithm, task shape) -> its first config's probe
+    out = _CellRates()
+    for cell in todo:
+        if cost_key(cell) in measured:
+            continue
+        if cell.task not in shapes:
+            shapes[cell.task] = env_shape(cell.task)
+        family = content_hash([cell.algorithm, shapes[cell.task]])
+        algorithm = rates.need(
+            "algorithm",
+            algorithm_key(cell, shapes[cell.task]),
+            (cell,),
+            f"{cell.algorithm} on {cell.task}"
+            + ("" if cell.variant_kind == "base" else f" ({cell.variant})"),
+            optional=family in first_config,
+        )
+        first_config.setdefault(family, algorithm)
+        if algorithm != first_config[family]:
+            out.sibling_of[algorithm] = first_config[family]
+        env = rates.need("env", env_rate_key(cell.task), (cell.task,), f"{cell.task} env alone")
+        out.of_cell[cell.folder_name] = (algorithm, env)
+    return out
+
+
+def _need_build_rates(
+    builds: Sequence[Build], rates: _Rates
+) -> dict[Path, tuple[str | None, str | None]]:
+    """Name the collection and skill-training probes of every build still to do.
+
+    Returns:
+        (dataset probe, skill-training probe or None) by the build's artifact path.
+    """
+    out: dict[Path, tuple[str | None, str | None]] = {}
+    for b in builds:
+        if b.exists:
+            continue
+        config = b.skill_config
+        data = rates.need(
+            "dataset", dataset_rate_key(b.family), (b.family,), f"{b.family} collection"
+        )
+        skills = None
+        if b.kind == "skills":
+            skills = rates.need(
+                "skills",
+                skill_rate_key(config, b.obs_dim, b.act_dim),
+                (config, b.obs_dim, b.act_dim),
+                f"skill training ({b.what})",
+            )
+        out[b.path] = (data, skills)
+    return out
+
+
+def _estimate_cell(
+    cell: ResolvedRun,
+    results: Path,
+    measured: Mapping[str, list[float]],
+    cell_rates: _CellRates,
+    rates: _Rates,
+    horizons: dict[str, int],
+) -> CellEstimate:
+    """One unfinished cell's estimate: from its finished siblings, else from its probes.
+
+    Args:
+        cell: the cell.
+        results: the results folder (where it may resume from a checkpoint).
+        measured: finished-run seconds by cost key.
+        cell_rates: which probes give the cell's rates.
+        rates: the known rates.
+        horizons: task horizons, filled as tasks are met.
+
+    Returns:
+        The cell's estimate (seconds None when no rate is known, with the reason).
+    """
+    from algorithms.registry import get_algorithm
+    from benchmark.tasks import get_task
+
+    resume = _resume_step(cell.folder(results))
+    key = cost_key(cell)
+    if key in measured:
+        runs = measured[key]
+        seconds = sum(runs) / len(runs) * (1 - resume / cell.budget)
+        source = f"{len(runs)} finished run" + ("s" if len(runs) > 1 else "")
+        return CellEstimate(cell, seconds, source, resume_step=resume)
+    algorithm_name, env_name = cell_rates.of_cell[cell.folder_name]
+    algorithm_cost, env_rate = rates.of(algorithm_name), rates.of(env_name)
+    sibling = cell_rates.sibling_of.get(algorithm_name)
+    borrowed = algorithm_cost is None and rates.of(sibling) is not None
+    if borrowed:
+        algorithm_cost = rates.of(sibling)
+    if algorithm_cost is None or env_rate is None:
+        why = "no cached rates (not probed)" if not rates.probe else "probe failed"
+        return CellEstimate(cell, None, why, resume_step=resume)
+    cost = AlgorithmCost(**algorithm_cost)
+    training = TrainingRates.of(cost, float(env_rate["seconds"]))
+    entry = get_algorithm(cell.algorithm)
+    config = entry.config_class.model_validate(cell.algorithm_config)
+    if cell.task not in horizons:
+        horizons[cell.task] = get_task(cell.task).horizon
+    warmup = int(entry.cost_hint.warmup_env_steps(config))
+    seconds = cell_seconds(cell, training, warmup, horizons[cell.task], resume)
+    source = "cached probe" if algorithm_name in rates.cached_keys else "probe"
+    if cost.probed_task != cell.task:
+        source += f" on {cost.probed_task}"
+    if borrowed:
+        source = "rates of the first config (probe budget spent)"
+    return CellEstimate(cell, seconds, source, resume_step=resume, rates=training)
+
+
 def estimate_suite(
     cells: Sequence[ResolvedRun],
     results: Path,
@@ -1086,9 +1259,6 @@ def estimate_suite(
     Returns:
         The estimate.
     """
-    from algorithms.registry import get_algorithm
-    from benchmark.tasks import get_task
-
     done = {c.folder_name: RunFolder(c.folder(results)).is_done() for c in cells}
     todo = [c for c in cells if not done[c.folder_name]]
     workers = max(1, min(workers, len(todo) or 1))
@@ -1096,140 +1266,38 @@ def estimate_suite(
     measured = finished_run_seconds(results_folders(results)) if todo else {}
     builds = required_builds(todo, store) if todo else []
 
-    # which rates are missing
-    jobs: dict[str, ProbeJob] = {}
-    known: dict[str, dict[str, Any] | str] = {}
-    cached_keys: set[str] = set()
-
-    def need(
-        kind: str, key: dict[str, Any], args: tuple[Any, ...], label: str, optional: bool = False
-    ) -> str:
-        name = content_hash(key)
-        if name in known or name in jobs:
-            return name
-        value = cached(store, key)
-        if value is not None:
-            known[name] = value
-            cached_keys.add(name)
-        elif probe:
-            jobs[name] = ProbeJob(kind, key, args, label, optional)
-        return name
-
-    shapes: dict[str, dict[str, Any]] = {}
-    cell_rates: dict[str, tuple[str, str]] = {}  # cell -> (algorithm probe, env probe)
-    first_config: dict[str, str] = {}  # (algorithm, task shape) -> its first config's probe
-    sibling_of: dict[str, str] = {}  # a variant config's probe -> the first config's
-    for cell in todo:
-        if cost_key(cell) in measured:
-            continue
-        if cell.task not in shapes:
-            shapes[cell.task] = env_shape(cell.task)
-        family = content_hash([cell.algorithm, shapes[cell.task]])
-        algorithm = need(
-            "algorithm",
-            algorithm_key(cell, shapes[cell.task]),
-            (cell,),
-            f"{cell.algorithm} on {cell.task}"
-            + ("" if cell.variant_kind == "base" else f" ({cell.variant})"),
-            optional=family in first_config,
-        )
-        first_config.setdefault(family, algorithm)
-        if algorithm != first_config[family]:
-            sibling_of[algorithm] = first_config[family]
-        env = need("env", env_rate_key(cell.task), (cell.task,), f"{cell.task} env alone")
-        cell_rates[cell.folder_name] = (algorithm, env)
-    build_rates: dict[Path, tuple[str | None, str | None]] = {}
-    for b in builds:
-        if b.exists:
-            continue
-        config = b.skill_config
-        data = need("dataset", dataset_rate_key(b.family), (b.family,), f"{b.family} collection")
-        skills = None
-        if b.kind == "skills":
-            skills = need(
-                "skills",
-                skill_rate_key(config, b.obs_dim, b.act_dim),
-                (config, b.obs_dim, b.act_dim),
-                f"skill training ({b.what})",
-            )
-        build_rates[b.path] = (data, skills)
-    start_name = need("process-start", process_start_key(), (), "process start")
-
+    rates = _Rates(store, probe)
+    cell_rates = _need_cell_rates(todo, measured, rates)
+    build_rates = _need_build_rates(builds, rates)
+    start_name = rates.need("process-start", process_start_key(), (), "process start")
     probe_seconds = 0.0
-    if jobs:
-        ordered = sorted(jobs.values(), key=lambda job: job.optional)  # required ones first
+    if rates.jobs:
+        ordered = sorted(rates.jobs.values(), key=lambda job: job.optional)  # required first
         measured_now, probe_seconds = run_probes(ordered, store, workers, report, probe_budget_s)
-        known.update(measured_now)
+        rates.known.update(measured_now)
 
-    def rates_of(name: str | None) -> dict[str, Any] | None:
-        value = known.get(name) if name else None
-        return value if isinstance(value, dict) else None
-
-    problems = sorted(
-        {f"probe failed: {jobs[n].label}: {v}" for n, v in known.items() if isinstance(v, str)}
-    )
     horizons: dict[str, int] = {}
-    estimates = []
-    for cell in cells:
-        name = cell.folder_name
-        if done[name]:
-            estimates.append(CellEstimate(cell, 0.0, "done", done=True))
-            continue
-        resume = _resume_step(cell.folder(results))
-        key = cost_key(cell)
-        if key in measured:
-            runs = measured[key]
-            seconds = sum(runs) / len(runs) * (1 - resume / cell.budget)
-            source = f"{len(runs)} finished run" + ("s" if len(runs) > 1 else "")
-            estimates.append(CellEstimate(cell, seconds, source, resume_step=resume))
-            continue
-        algorithm_name, env_name = cell_rates[name]
-        algorithm_cost, env_rate = rates_of(algorithm_name), rates_of(env_name)
-        borrowed = algorithm_cost is None and rates_of(sibling_of.get(algorithm_name)) is not None
-        if borrowed:
-            algorithm_cost = rates_of(sibling_of[algorithm_name])
-        if algorithm_cost is None or env_rate is None:
-            why = "no cached rates (not probed)" if not probe else "probe failed"
-            estimates.append(CellEstimate(cell, None, why, resume_step=resume))
-            continue
-        cost = AlgorithmCost(**algorithm_cost)
-        rates = TrainingRates.of(cost, float(env_rate["seconds"]))
-        entry = get_algorithm(cell.algorithm)
-        config = entry.config_class.model_validate(cell.algorithm_config)
-        if cell.task not in horizons:
-            horizons[cell.task] = get_task(cell.task).horizon
-        seconds = cell_seconds(
-            cell,
-            rates,
-            int(entry.cost_hint.warmup_env_steps(config)),
-            horizons[cell.task],
-            resume,
-        )
-        source = "cached probe" if algorithm_name in cached_keys else "probe"
-        if cost.probed_task != cell.task:
-            source += f" on {cost.probed_task}"
-        if borrowed:
-            source = "rates of the first config (probe budget spent)"
-        estimates.append(CellEstimate(cell, seconds, source, resume_step=resume, rates=rates))
-
-    build_estimates = []
-    for b in builds:
-        if b.exists:
-            build_estimates.append(BuildEstimate(b, 0.0))
-            continue
-        data_name, skill_name = build_rates[b.path]
-        build_estimates.append(
-            BuildEstimate(b, build_seconds(b, rates_of(data_name), rates_of(skill_name)))
-        )
-    start = rates_of(start_name)
+    estimates = [
+        CellEstimate(cell, 0.0, "done", done=True)
+        if done[cell.folder_name]
+        else _estimate_cell(cell, results, measured, cell_rates, rates, horizons)
+        for cell in cells
+    ]
+    build_estimates = [
+        BuildEstimate(b, 0.0)
+        if b.exists
+        else BuildEstimate(b, build_seconds(b, *(rates.of(n) for n in build_rates[b.path])))
+        for b in builds
+    ]
+    start = rates.of(start_name)
     return SuiteEstimate(
         estimates,
         build_estimates,
         workers,
         probe_seconds,
-        len(jobs),
+        len(rates.jobs),
         float(start["seconds"]) if start else 0.0,
-        problems,
+        rates.problems(),
         os.cpu_count() or 1,
         share,
     )
