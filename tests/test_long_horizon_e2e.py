@@ -12,18 +12,10 @@ import pytest
 
 from algorithms.registry import algorithm_names, get_algorithm
 from benchmark.__main__ import main
+from tests.helpers import TINY_RESKILL_SKILLS
 
-TINY_SKILLS = {
-    "dataset_episodes": 12,
-    "epochs": 1,
-    "batch_size": 16,
-    "validation_segments": 50,
-    "encoder_hidden": 32,
-    "decoder_hidden": [32, 32],
-    "flow_hidden": 32,
-}
 HIERARCHICAL = {
-    "skills": {"preset": "reskill", "overrides": TINY_SKILLS},
+    "skills": {"preset": "reskill", "overrides": TINY_RESKILL_SKILLS},
     "hl_steps_per_epoch": 40,
     "hidden_sizes": [16, 16],
     "train_pi_iters": 5,
@@ -36,7 +28,7 @@ BUILT_IN = {
     "direct_refinement_decoder": HIERARCHICAL,
     "no_refinement": HIERARCHICAL,
     "spirl": {
-        "skills": {"preset": "spirl", "overrides": {**TINY_SKILLS, "epoch_cycles": 1}},
+        "skills": {"preset": "spirl", "overrides": {**TINY_RESKILL_SKILLS, "epoch_cycles": 1}},
         "warmup_hl_steps": 5,
         "batch_size": 16,
     },

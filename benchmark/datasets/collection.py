@@ -4,10 +4,12 @@ in one process or a pool, with the results in episode order whatever the number 
 from __future__ import annotations
 
 import multiprocessing as mp
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
 import numpy as np
+
+from benchmark.datasets.format import Episode
 
 T = TypeVar("T")
 
@@ -64,3 +66,30 @@ def run_in_chunks(
     finally:
         bar.close()
     return results
+
+
+def collection_counts(
+    kept: Sequence[Episode], tried: int, controllers: Sequence[str]
+) -> dict[str, Any]:
+    """What every family's metadata.json records about a collection.
+
+    Args:
+        kept: the kept episodes.
+        tried: how many episodes were run (kept and dropped).
+        controllers: the family's controller names (an episode's `controller` indexes them).
+
+    Returns:
+        episodes kept and dropped, steps, and per controller its episodes and successes.
+    """
+    return {
+        "episodes_kept": len(kept),
+        "episodes_dropped": tried - len(kept),
+        "steps": sum(len(ep.actions) for ep in kept),
+        "by_controller": {
+            name: {
+                "episodes": sum(ep.controller == i for ep in kept),
+                "successes": sum(ep.controller == i and ep.success for ep in kept),
+            }
+            for i, name in enumerate(controllers)
+        },
+    }

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from benchmark.datasets.collection import episode_rng, run_in_chunks
+from benchmark.datasets.collection import collection_counts, episode_rng, run_in_chunks
 from benchmark.datasets.families import DataFamily, register_data_family
 from benchmark.datasets.format import Demonstrations, Episode, describe_files
 from benchmark.tasks.metaworld_tasks import (
@@ -99,17 +99,7 @@ def dataset_key(episodes: int, seed: int, noise: bool = True) -> dict[str, Any]:
         "source_tasks": list(source_tasks()),
         "episodes": int(episodes),
         "seed": int(seed),
-        "noise": (
-            {
-                "kind": "perlin-1d",
-                "octaves": reskill_noise.NOISE_OCTAVES,
-                "step_divisor": reskill_noise.NOISE_STEP_DIVISOR,
-                "scale": reskill_noise.NOISE_SCALE,
-                "axes": "xyz (none on the gripper)",
-            }
-            if noise
-            else None
-        ),
+        "noise": reskill_noise.noise_key(noise),
         "drop_episodes_up_to_steps": SUBSEQ_LEN + 1,
     }
 
@@ -123,20 +113,10 @@ def collect_demonstrations(
         progress,
     )  # fmt: skip
     kept = [ep for ep in results if len(ep.actions) > SUBSEQ_LEN + 1]
-    by_task = {
-        task: {
-            "episodes": sum(ep.controller == i for ep in kept),
-            "successes": sum(ep.controller == i and ep.success for ep in kept),
-        }
-        for i, task in enumerate(source_tasks())
-    }
     meta = {
-        "episodes_kept": len(kept),
-        "episodes_dropped": episodes - len(kept),
-        "steps": sum(len(ep.actions) for ep in kept),
+        **collection_counts(kept, episodes, source_tasks()),
         "obs_dim": OBS_DIM,
         "action_dim": ACTION_DIM,
-        "by_controller": by_task,
         "files": describe_files(
             observations="MetaWorld's 39-d observation before each action",
             actions="expert action + noise, clipped to [-1, 1] (what the env executed)",

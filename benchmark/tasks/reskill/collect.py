@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from benchmark.datasets.collection import episode_rng, run_in_chunks
+from benchmark.datasets.collection import collection_counts, episode_rng, run_in_chunks
 from benchmark.datasets.families import DataFamily, register_data_family
 from benchmark.datasets.format import Demonstrations, Episode, describe_files
 from benchmark.tasks.reskill import controllers as ctl
@@ -81,17 +81,7 @@ def dataset_key(family: str, episodes: int, seed: int, noise: bool = True) -> di
         "episodes": int(episodes),
         "seed": int(seed),
         "controllers": list(ctl.FAMILY_CONTROLLERS[family]),
-        "noise": (
-            {
-                "kind": "perlin-1d",
-                "octaves": ctl.NOISE_OCTAVES,
-                "step_divisor": ctl.NOISE_STEP_DIVISOR,
-                "scale": ctl.NOISE_SCALE,
-                "axes": "xyz (none on the gripper)",
-            }
-            if noise
-            else None
-        ),
+        "noise": ctl.noise_key(noise),
         "drop_episodes_up_to_steps": SUBSEQ_LEN + 1,
     }
 
@@ -122,22 +112,11 @@ def collect_demonstrations(
     """The family's kept episodes and their metadata (beside the dataset key, which the dataset
     stage adds): counts, per-controller successes, what the files hold."""
     kept = generate(family, episodes, seed, workers, noise, progress)
-    controllers = ctl.FAMILY_CONTROLLERS[family]
-    by_controller = {
-        name: {
-            "episodes": sum(ep.controller == i for ep in kept),
-            "successes": sum(ep.controller == i and ep.success for ep in kept),
-        }
-        for i, name in enumerate(controllers)
-    }
     obs_dim = TASK_CLASSES[DATA_TASKS[family]].obs_dim
     meta = {
-        "episodes_kept": len(kept),
-        "episodes_dropped": episodes - len(kept),
-        "steps": sum(len(ep.actions) for ep in kept),
+        **collection_counts(kept, episodes, ctl.FAMILY_CONTROLLERS[family]),
         "obs_dim": int(obs_dim),
         "action_dim": ACTION_DIM,
-        "by_controller": by_controller,
         "files": describe_files(
             observations="observation + goal before each action",
             actions="controller action + noise, unclipped",

@@ -71,6 +71,19 @@ def action_noise(rng: np.random.Generator, n_steps: int, scale: float = NOISE_SC
     return out
 
 
+def noise_key(noise: bool) -> dict[str, object] | None:
+    """The noise's settings as a dataset key records them (None: noise-free demonstrations)."""
+    if not noise:
+        return None
+    return {
+        "kind": "perlin-1d",
+        "octaves": NOISE_OCTAVES,
+        "step_divisor": NOISE_STEP_DIVISOR,
+        "scale": NOISE_SCALE,
+        "axes": "xyz (none on the gripper)",
+    }
+
+
 # ---- shared pieces
 # --------------------------------------------------------------------------------
 def _move(
