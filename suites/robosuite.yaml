@@ -3,8 +3,8 @@
 # observation vectors differ in length, so a skill model needs a data-collection scene with the
 # downstream tasks' layout: see docs/long-horizon.md), and the suite validator refuses a skill
 # method on a task without one. 4 seeds, 1M env steps per run.
-# Cost: `python -m benchmark run suites/robosuite.yaml --dry-run` (robosuite steps at ~60-110/s on
-# one core here, its controller dominating: days on 2 cores).
+# Cost: `python -m benchmark run suites/robosuite.yaml --dry-run --workers 2`: ~43 h on an idle
+# 2-core machine (robosuite alone steps at 150-200/s on one core, SAC trains at ~70/s).
 name: robosuite
 description: SAC on robosuite's Lift, Stack, PickPlaceCan, NutAssemblySquare and PickPlace (Panda, OSC).
 tasks:

@@ -42,8 +42,9 @@ from benchmark.tasks.metaworld_tasks import (
 from benchmark.tasks.reskill import controllers as reskill_noise
 
 COLLECTOR_VERSION = "1"
-DEFAULT_EPISODES = 10_000
-"""Sized for 2 cores (about 1.5 M env steps); no paper fixes a number for this setting."""
+DEFAULT_EPISODES = 40_000
+"""As ReSkill's block data (and the skill presets' `dataset_episodes`); no paper fixes a number
+for this setting. About 6 h of collection on one core; `suites/metaworld-short.yaml` uses 10,000."""
 SUBSEQ_LEN = 10
 OBS_DIM, ACTION_DIM = 39, 4
 WEAK_EXPERTS = ("peg-insert-side-v3", "soccer-v3")
@@ -133,7 +134,7 @@ register_data_family(
         collect=collect_demonstrations,
         dataset_key=dataset_key,
         default_episodes=DEFAULT_EPISODES,
-        default_episodes_note="sized for 2 cores",
+        default_episodes_note="as ReSkill's block data",
         source="MetaWorld",
         collector=(
             "MetaWorld's scripted experts on the MT1 tasks other than the downstream ones, with "

@@ -118,8 +118,10 @@ Act = npt.NDArray[np.float32]
 
 
 def _quiet_robosuite_import() -> Any:
-    """Import robosuite with its import-time notices (macro file, optional robot models) muted."""
-    logging.getLogger("robosuite_logs").setLevel(logging.ERROR)
+    """Import robosuite with its notices muted: at import it warns about a missing private macro
+    file, optional robot models and mink's whole-body IK (none of which these tasks use), and at
+    every `make` it logs the controller file it loads."""
+    logging.disable(logging.WARNING)  # robosuite's logger sets its own levels while importing
     try:
         import robosuite
     except ImportError as error:
@@ -127,7 +129,8 @@ def _quiet_robosuite_import() -> Any:
             f"the robosuite tasks need robosuite: `pip install --no-deps robosuite==1.5.2` "
             f"(without its dependencies: see docs/dependencies.md); import failed: {error}"
         ) from error
-
+    finally:
+        logging.disable(logging.NOTSET)
     robosuite_logger = logging.getLogger("robosuite_logs")
     robosuite_logger.setLevel(logging.ERROR)
     for handler in robosuite_logger.handlers:
