@@ -1,11 +1,16 @@
-"""Skill model on the ReSkill block dataset: held-out reconstruction, prior NLL, closed-loop replay.
+"""Skill model on a data family's dataset: held-out reconstruction, prior NLL, closed-loop replay.
 
     python scripts/skills_block_check.py --episodes 4000 --workers 2 --set validation_segments=2000
+    python scripts/skills_block_check.py --family metaworld --episodes 10000 --workers 2
     # the earlier model that met the 70% replay target (docs/findings/skills-block-data.md):
     python scripts/skills_block_check.py --episodes 40000 --preset spirl \
         --set validation_segments=2000 --set lr_schedule=cosine --set beta=0.001
 
-1. Builds (or finds) the block dataset (ReSkill's Perlin action noise) and the skill model of the
+Any family that can put an env back at a demonstration's start (`DataFamily.replay_start`) works;
+the default is ReSkill's block family, whose env below is PlaceMultiGoal (MetaWorld's: each
+demonstration's own source task).
+
+1. Builds (or finds) the family's dataset (with its action noise) and the skill model of the
    preset (default reskill) in the artifact store, and reads the held-out metrics of its last
    epoch (reconstruction MSE per action entry, prior NLL in nats per segment).
 2. Collects a separate noise-free block dataset (another seed, so held out from training) and
@@ -43,15 +48,10 @@ from algorithms.skills.config import preset_names, resolve_skill_config
 from algorithms.skills.model import SkillModel
 from benchmark.artifacts import ArtifactStore
 from benchmark.datasets.artifact import dataset_artifact
-from benchmark.datasets.collection import episode_rng
+from benchmark.datasets.families import get_data_family
 from benchmark.datasets.format import read_dataset
 from benchmark.skills import read_curves, skill_artifact
 from benchmark.skills_cli import parse_overrides
-from benchmark.tasks.reskill import collect as reskill_collect
-from benchmark.tasks.reskill import controllers as reskill_controllers
-from benchmark.tasks.reskill.tasks import DATA_TASKS, TASK_CLASSES
-
-FAMILY = "blocks"
 
 
 def encode_windows(
@@ -68,18 +68,25 @@ def encode_windows(
 
 
 def replay(
-    model: SkillModel, env: Any, obs0: np.ndarray, starts: list[int], z: torch.Tensor
+    model: SkillModel,
+    env: Any,
+    obs0: np.ndarray,
+    starts: list[int],
+    z: torch.Tensor,
+    horizon: int | None = None,
 ) -> tuple[bool, bool]:
     """Whether the skills z decoded closed loop succeed, (within their windows, by the env's time
     limit): skill k acts from its window's start `starts[k]` until the next window's (the last
     window is the demonstration's final H steps, so it can start before the one ahead of it
     ends: that one is cut short, as `teacher_forced` does), then the last one goes on until the
     limit (the demonstration stopped where its controller reported success, so its windows can
-    end well before it). The env is reset already (obs0 is the reset observation)."""
+    end well before it). The env is reset already (obs0 is the reset observation); `horizon` is
+    its time limit (default `env.horizon`)."""
+    limit = int(env.horizon if horizon is None else horizon)
     obs, success, within_windows = obs0, False, False
-    windows_end = min(starts[-1] + model.horizon, env.horizon)
+    windows_end = min(starts[-1] + model.horizon, limit)
     k = 0
-    for t in range(env.horizon):
+    for t in range(limit):
         while k + 1 < len(starts) and starts[k + 1] <= t:
             k += 1
         with torch.no_grad():
@@ -116,6 +123,7 @@ def execute(env: Any, env_seed: int, actions: np.ndarray) -> bool:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--family", default="blocks", help="the data family (default blocks)")
     parser.add_argument("--episodes", type=int, default=4000, help="training dataset episodes")
     parser.add_argument("--seed", type=int, default=0, help="training dataset seed")
     parser.add_argument("--preset", default="reskill", choices=preset_names())
@@ -137,19 +145,21 @@ def main(argv: list[str] | None = None) -> int:
     config = resolve_skill_config(args.preset, overrides)
     store = ArtifactStore(args.root)
     started = time.perf_counter()
-    path = skill_artifact(FAMILY, config, store, workers=args.workers)
+    family = get_data_family(args.family)
+    if family.replay_start is None:
+        parser.error(f"data family {args.family!r} cannot recreate a demonstration's start")
+    path = skill_artifact(args.family, config, store, workers=args.workers)
     build_s = time.perf_counter() - started
     summary = json.loads((path / "summary.json").read_text())
     curves = read_curves(path / "curves.csv")
     model = SkillModel.load(path)
 
     demos_dir = dataset_artifact(
-        FAMILY, store, args.demo_episodes, args.demo_seed, workers=args.workers, noise=False
+        args.family, store, args.demo_episodes, args.demo_seed, workers=args.workers, noise=False
     )
     demos = read_dataset(demos_dir)
-    env = TASK_CLASSES[DATA_TASKS[FAMILY]]()
     decoded_ok = held_ok = recorded_ok = open_loop_ok = tried = 0
-    names = reskill_controllers.FAMILY_CONTROLLERS[FAMILY]
+    names = list(demos.metadata["controllers"])
     by_controller = {name: {"demos": 0, "replay": 0, "last_skill_held": 0} for name in names}
     for (start, end), (index, controller, ok) in zip(
         demos.episode_bounds, demos.episode_info, strict=True
@@ -157,12 +167,12 @@ def main(argv: list[str] | None = None) -> int:
         if not ok:
             continue
         states, actions = demos.observations[start:end], demos.actions[start:end]
-        env_seed = int(episode_rng(args.demo_seed, int(index)).integers(2**31 - 1))
+        env, env_seed, horizon = family.replay_start(args.demo_seed, int(index), int(controller))
         obs0, _ = env.reset(seed=env_seed)
         if not np.allclose(obs0, states[0], atol=1e-5):
             raise RuntimeError(f"demo {index}: the reset does not reproduce its start state")
         starts, segments, z = encode_windows(model, states, actions)
-        decoded, held = replay(model, env, obs0, starts, z)
+        decoded, held = replay(model, env, obs0, starts, z, horizon)
         recorded = execute(env, env_seed, actions)
         forced = teacher_forced(model, starts, segments, z, len(actions))
         open_loop = execute(env, env_seed, forced)
@@ -177,14 +187,14 @@ def main(argv: list[str] | None = None) -> int:
         tried += 1
 
     report = {
-        "family": FAMILY,
+        "family": args.family,
         "preset": args.preset,
         "overrides": overrides,
         "skill_artifact": str(path),
         "dataset": {
             "episodes": args.episodes,
             "seed": args.seed,
-            "reference_episodes": reskill_collect.DEFAULT_EPISODES,
+            "default_episodes": family.default_episodes,
             **summary["episodes"],
             "segments": summary["segments"],
         },

@@ -29,9 +29,19 @@ class CollectDemonstrations(Protocol):
 
 class DatasetKey(Protocol):
     """Everything that determines a family's dataset of (episodes, seed, noise): its content
-    address. It names the family, its collector's version and every setting the data depends on."""
+    address. It names the family, its collector's version and every setting the data depends on,
+    and under "controllers" the names of its controllers in the order `episode_info.npy`'s
+    controller index counts them."""
 
     def __call__(self, episodes: int, seed: int, noise: bool) -> dict[str, Any]: ...
+
+
+class ReplayStart(Protocol):
+    """Recreate the start of demonstration `index` of a collection with seed `seed` (acted by
+    controller `controller`): an env, the reset seed that gives the demonstration's first state,
+    and the number of steps an episode may last."""
+
+    def __call__(self, seed: int, index: int, controller: int) -> tuple[Any, int, int]: ...
 
 
 @dataclass(frozen=True)
@@ -53,6 +63,9 @@ class DataFamily:
     collector: str
     """How an episode is made: the controllers, the noise and the env they act in, for `--help`
     (e.g. "ReSkill's scripted controllers with Perlin action noise")."""
+    replay_start: ReplayStart | None = None
+    """How to put an env back at a demonstration's start (the skill replay check needs it; None:
+    the family cannot)."""
 
 
 DATA_FAMILIES: Registry[DataFamily] = Registry(

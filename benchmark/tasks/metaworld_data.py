@@ -22,6 +22,7 @@ metaworld --episodes 10`: peg-insert-side 7/10, soccer 7/10; every other task 9/
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -83,6 +84,19 @@ def run_episode(envs: dict[str, Any], seed: int, index: int, noise: bool) -> Epi
     return Episode(index, which, success, observations[:n], actions[:n])
 
 
+@functools.cache
+def _env(task: str) -> Any:
+    """One env per source task and process (for the replay check)."""
+    return make_metaworld_env(task)
+
+
+def replay_start(seed: int, index: int, controller: int) -> tuple[Any, int, int]:
+    """The env of demonstration `index`'s source task, its reset seed, and the horizon."""
+    rng = episode_rng(seed, index)
+    rng.integers(len(source_tasks()))  # the task draw (its result is `controller`)
+    return _env(source_tasks()[controller]), int(rng.integers(2**31 - 1)), HORIZON
+
+
 def _run_chunk(args: tuple[int, list[int], bool]) -> list[Episode]:
     seed, indices, noise = args
     envs: dict[str, Any] = {}
@@ -97,7 +111,7 @@ def dataset_key(episodes: int, seed: int, noise: bool = True) -> dict[str, Any]:
         "family": DATA_FAMILY,
         "task_version": TASK_VERSION,
         "mt1_seed": MT1_SEED,
-        "source_tasks": list(source_tasks()),
+        "controllers": list(source_tasks()),  # each source task's expert, by the task's name
         "episodes": int(episodes),
         "seed": int(seed),
         "noise": reskill_noise.noise_key(noise),
@@ -140,5 +154,6 @@ register_data_family(
             "MetaWorld's scripted experts on the MT1 tasks other than the downstream ones, with "
             "ReSkill's Perlin action noise"
         ),
+        replay_start=replay_start,
     )
 )

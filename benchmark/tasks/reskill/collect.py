@@ -127,6 +127,18 @@ def collect_demonstrations(
     return Demonstrations(kept, obs_dim, ACTION_DIM, meta)
 
 
+@functools.cache
+def _data_env(family: str) -> Any:
+    """One data-collection env per family and process (for the replay check)."""
+    return TASK_CLASSES[DATA_TASKS[family]]()
+
+
+def replay_start(family: str, seed: int, index: int, controller: int) -> tuple[Any, int, int]:
+    """The family's data-collection env, demonstration `index`'s reset seed, and the horizon."""
+    env = _data_env(family)
+    return env, int(episode_rng(seed, index).integers(2**31 - 1)), int(env.horizon)
+
+
 for _family in FAMILIES:
     register_data_family(
         DataFamily(
@@ -140,5 +152,6 @@ for _family in FAMILIES:
                 "ReSkill's scripted controllers with Perlin action noise on its data-collection "
                 "task"
             ),
+            replay_start=functools.partial(replay_start, _family),
         )
     )
