@@ -58,13 +58,19 @@ def source_tasks() -> tuple[str, ...]:
     return tuple(task for task in metaworld_task_names() if task not in left_out)
 
 
+def _episode_draws(seed: int, index: int) -> tuple[np.random.Generator, int, int]:
+    """Episode `index`'s first draws, in order: its source task (an index into `source_tasks()`)
+    and its reset seed; the generator goes on to draw the noise."""
+    rng = episode_rng(seed, index)
+    which = int(rng.integers(len(source_tasks())))
+    return rng, which, int(rng.integers(2**31 - 1))
+
+
 def run_episode(envs: dict[str, Any], seed: int, index: int, noise: bool) -> Episode:
     """One expert episode (see the module docstring). `envs` caches one env per source task; the
     episode's controller index is its task's position in `source_tasks()`."""
-    rng = episode_rng(seed, index)
+    rng, which, env_seed = _episode_draws(seed, index)
     tasks = source_tasks()
-    which = int(rng.integers(len(tasks)))
-    env_seed = int(rng.integers(2**31 - 1))
     added = reskill_noise.action_noise(rng, HORIZON) if noise else np.zeros((HORIZON, ACTION_DIM))
     if tasks[which] not in envs:
         envs[tasks[which]] = make_metaworld_env(tasks[which])
@@ -92,9 +98,8 @@ def _env(task: str) -> Any:
 
 def replay_start(seed: int, index: int, controller: int) -> tuple[Any, int, int]:
     """The env of demonstration `index`'s source task, its reset seed, and the horizon."""
-    rng = episode_rng(seed, index)
-    rng.integers(len(source_tasks()))  # the task draw (its result is `controller`)
-    return _env(source_tasks()[controller]), int(rng.integers(2**31 - 1)), HORIZON
+    _, _, env_seed = _episode_draws(seed, index)
+    return _env(source_tasks()[controller]), env_seed, HORIZON
 
 
 def _run_chunk(args: tuple[int, list[int], bool]) -> list[Episode]:
