@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from benchmark.datasets.collection import episode_rng
 from benchmark.datasets.families import get_data_family
 from benchmark.tasks import get_task
 from benchmark.tasks.metaworld_data import WEAK_EXPERTS, source_tasks
@@ -30,10 +29,10 @@ def test_collection_is_seeded_per_episode_and_replays_from_its_reset_seed():
         np.testing.assert_array_equal(a.observations, b.observations)
         np.testing.assert_array_equal(a.actions, b.actions)
     episode = first.episodes[0]
+    assert family.replay_start is not None
+    _, reset_seed, _ = family.replay_start(3, episode.index, episode.controller)
     task = source_tasks()[episode.controller]
-    rng = episode_rng(3, episode.index)
-    rng.integers(len(source_tasks()))  # the task draw
-    obs, _ = make_metaworld_env(task).reset(seed=int(rng.integers(2**31 - 1)))
+    obs, _ = make_metaworld_env(task).reset(seed=reset_seed)  # a fresh env, not the cached one
     np.testing.assert_allclose(obs, episode.observations[0], atol=1e-6)
     assert np.all(np.abs(episode.actions) <= 1.0)
 
