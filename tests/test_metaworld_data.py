@@ -37,6 +37,29 @@ def test_collection_is_seeded_per_episode_and_replays_from_its_reset_seed():
     assert np.all(np.abs(episode.actions) <= 1.0)
 
 
+@pytest.mark.parametrize("task", ["door-open-v3", "door-close-v3", "reach-v3"])
+def test_an_expert_leaves_the_observation_it_is_given_unchanged(task):
+    # MetaWorld's own door-open and door-close experts shift the door position in their argument.
+    env, expert = make_metaworld_env(task), expert_policy(task)
+    obs, _ = env.reset(seed=0)
+    for _ in range(5):
+        before = obs.copy()
+        action = expert.get_action(obs)
+        np.testing.assert_array_equal(obs, before)
+        obs, *_ = env.step(np.clip(action, -1, 1).astype(np.float32))
+
+
+def test_a_door_demonstrations_first_observation_is_the_one_its_reset_seed_gives():
+    family = get_data_family("metaworld")
+    assert family.replay_start is not None
+    demos = family.collect(5, 1000, noise=False, workers=1, progress=False)
+    door = [ep for ep in demos.episodes if source_tasks()[ep.controller] == "door-open-v3"]
+    assert door, "seed 1000's fifth episode is a door-open one"
+    env, reset_seed, _ = family.replay_start(1000, door[0].index, door[0].controller)
+    obs, _ = env.reset(seed=reset_seed)
+    np.testing.assert_allclose(obs, door[0].observations[0], atol=1e-6)
+
+
 @pytest.mark.parametrize("task", DOWNSTREAM_TASKS)
 def test_metaworlds_expert_solves_at_least_nine_in_ten_noiseless_episodes(task):
     env, expert = make_metaworld_env(task), expert_policy(task)

@@ -42,7 +42,9 @@ from benchmark.tasks.metaworld_tasks import (
 )
 from benchmark.tasks.reskill import controllers as reskill_noise
 
-COLLECTOR_VERSION = "1"
+COLLECTOR_VERSION = "2"
+"""2: the door-open and door-close experts no longer shift the stored observation's door position
+(version 1 stored the position their own `_desired_pos` had edited in place)."""
 DEFAULT_EPISODES = 40_000
 """As ReSkill's block data (and the skill presets' `dataset_episodes`); no paper fixes a number
 for this setting. About 6 h of collection on one core; `suites/metaworld-short.yaml` uses 10,000."""

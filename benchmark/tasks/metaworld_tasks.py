@@ -30,7 +30,8 @@ What the env is, and why it is not `gymnasium.make("Meta-World/MT1", ...)`:
   the current step.
 
 `expert_policy(name)` returns MetaWorld's scripted policy for a task (not part of the task's
-metadata; for demonstrations and sanity checks).
+metadata; for demonstrations and sanity checks), handed a copy of each observation because two
+of them (door-open, door-close) edit the array they are given.
 """
 
 from __future__ import annotations
@@ -158,10 +159,22 @@ def make_metaworld_env(task: str) -> gym.Env[Obs, Act]:
     return gym.wrappers.TimeLimit(env, max_episode_steps=HORIZON)
 
 
-def expert_policy(name: str) -> Any:
+class _CopyingExpert:
+    """A MetaWorld expert that is handed a copy of each observation: the door-open and
+    door-close experts shift the door's position inside the array they are given (their
+    `_desired_pos` edits a view of it), which would otherwise change the caller's observation."""
+
+    def __init__(self, policy: Any) -> None:
+        self.policy = policy
+
+    def get_action(self, obs: Obs) -> npt.NDArray[np.float32]:
+        return np.asarray(self.policy.get_action(np.array(obs, copy=True)))
+
+
+def expert_policy(name: str) -> _CopyingExpert:
     """MetaWorld's scripted expert for a task (`'metaworld/reach-v3'` or `'reach-v3'`).
 
-    The returned object has `get_action(obs) -> action`.
+    The returned object has `get_action(obs) -> action` and leaves `obs` as it was.
     """
     from metaworld.policies import ENV_POLICY_MAP
 
@@ -169,7 +182,7 @@ def expert_policy(name: str) -> Any:
     if task not in ENV_POLICY_MAP:
         raise KeyError(f"MetaWorld has no scripted policy for {task!r}")
     policy_class: Any = ENV_POLICY_MAP[task]
-    return policy_class()
+    return _CopyingExpert(policy_class())
 
 
 _SCORE = Score(
