@@ -89,7 +89,8 @@ def measure(env_name: str, episodes: int = EPISODES) -> dict[str, float]:
     """Steps per second of the adapter, its robosuite env, default robosuite and the physics."""
     import robosuite
 
-    adapter = RobosuiteEnv(env_name)
+    task = ROBOSUITE_TASKS[env_name]
+    adapter = RobosuiteEnv(env_name, task.objects, task.horizon)
     sim_env = adapter.sim_env
     default = robosuite.make(
         env_name, robots="Panda", has_renderer=False, has_offscreen_renderer=False,

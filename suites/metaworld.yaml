@@ -4,7 +4,7 @@
 # learn their skills from the `metaworld` data family: MetaWorld's own scripted experts with
 # ReSkill's Perlin action noise on the MT1 tasks other than these five (and other than the two
 # whose experts solve under 90%), so no skill model saw the task it is used on. The family's
-# dataset (10,000 episodes) and each preset's skill model are built once, cached under artifacts/.
+# dataset (40,000 episodes) and each preset's skill model are built once, cached under artifacts/.
 # Scores: success rate (MetaWorld's info["success"], averaged over the evaluation episodes).
 # Cost: `python -m benchmark run suites/metaworld.yaml --dry-run` (days on 2 cores; use Ray).
 name: metaworld

@@ -1,12 +1,14 @@
-# robosuite tasks on the Panda (OSC_POSE, 20 Hz, state observations, sparse reward, success rate).
-# Only the flat baseline for now: robosuite has no demonstration-data family yet (the tasks'
-# observation vectors differ in length, so a skill model needs a data-collection scene with the
-# downstream tasks' layout: see docs/long-horizon.md), and the suite validator refuses a skill
-# method on a task without one. 4 seeds, 1M env steps per run.
-# Cost: `python -m benchmark run suites/robosuite.yaml --dry-run --workers 2`: ~43 h on an idle
-# 2-core machine (robosuite alone steps at 150-200/s on one core, SAC trains at ~70/s).
+# Long-horizon comparison on robosuite: every algorithm on five tasks on the Panda (OSC_POSE, 20 Hz,
+# state observations, sparse reward, success rate), 4 seeds, the manipulation suite's budget (1M
+# env steps per run: no paper publishes these methods on these tasks). Skill-based methods learn
+# their skills from the `robosuite` data family: scripted lift, place and stack with ReSkill's
+# Perlin action noise on a table of one or two randomly placed cubes (40,000 episodes); the scene
+# has no bins, peg or insertion, so PickPlaceCan, NutAssemblySquare and PickPlace test transfer to
+# states the data has not seen (docs/long-horizon.md).
+# Cost: `python -m benchmark run suites/robosuite.yaml --dry-run --workers 2` (days on 2 cores;
+# use Ray).
 name: robosuite
-description: SAC on robosuite's Lift, Stack, PickPlaceCan, NutAssemblySquare and PickPlace (Panda, OSC).
+description: DSR, ReSkill, SPiRL, the DSR ablations and SAC on robosuite's Lift, Stack, PickPlaceCan, NutAssemblySquare and PickPlace.
 tasks:
   - robosuite/Lift
   - robosuite/Stack
@@ -14,6 +16,11 @@ tasks:
   - robosuite/NutAssemblySquare
   - robosuite/PickPlace
 algorithms:
+  dsr: {}
+  reskill: {}
+  spirl: {}
+  direct_refinement: {}
+  no_refinement: {}
   sac: {}
 seeds: 4
 budget: 1000000

@@ -1,10 +1,12 @@
 """Every built-in algorithm runs unchanged on a MetaWorld downstream task (skill methods on skills
-learned from the other MetaWorld tasks' expert demonstrations), and SAC on a robosuite task, at a
-tiny budget, and the report builds from the runs."""
+learned from the other MetaWorld tasks' expert demonstrations) and on a robosuite task (skills
+learned from the scripted table-top scene), at a tiny budget, and the report builds from the
+runs."""
 
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 from typing import Any
 
@@ -36,13 +38,13 @@ BUILT_IN = {
 }
 
 
-def suite(name: str, task: str, algorithms: dict[str, Any]) -> dict[str, Any]:
+def suite(name: str, task: str, budget: int) -> dict[str, Any]:
     return {
         "name": name,
         "tasks": [task],
-        "algorithms": algorithms,
+        "algorithms": BUILT_IN,
         "seeds": [0],
-        "budget": 1000,
+        "budget": budget,
         "eval": {"interval": 500, "episodes": 1},
     }
 
@@ -69,25 +71,24 @@ def test_the_built_ins_are_the_algorithms_this_test_runs():
     assert built_in == set(BUILT_IN)
 
 
-def test_every_algorithm_on_metaworld_and_sac_on_robosuite_then_the_report(write_suite, tmp_path):
+def test_every_algorithm_on_metaworld_and_on_robosuite_then_the_report(write_suite, tmp_path):
     pytest.importorskip("robosuite")
     artifacts = tmp_path / "artifacts"
-    runs = [
-        ("metaworld", "metaworld/assembly-v3", BUILT_IN),
-        ("robosuite", "robosuite/Lift", {"sac": BUILT_IN["sac"]}),
-    ]
-    for name, task, algorithms in runs:
+    # robosuite's steps are the slowest (~100/s): half the budget, so two evaluations, not three
+    runs = [("metaworld", "metaworld/assembly-v3", 1000), ("robosuite", "robosuite/Lift", 500)]
+    for name, task, budget in runs:
         results = tmp_path / name
-        path = write_suite(suite(name, task, algorithms), f"{name}.yaml")
+        path = write_suite(suite(name, task, budget), f"{name}.yaml")
         stores = ["--results", str(results), "--artifacts", str(artifacts), "--workers", "1"]
         assert main(["run", str(path), *stores]) == 0
         rows = finished_rows(results)
-        assert sorted(rows) == sorted(algorithms)
+        assert sorted(rows) == sorted(BUILT_IN)
         for algorithm, evals in rows.items():
-            assert [int(r["step"]) for r in evals] == [0, 500, 1000], algorithm
+            assert [int(r["step"]) for r in evals] == list(range(0, budget + 1, 500)), algorithm
             assert all(0.0 <= float(r["success"]) <= 1.0 for r in evals)
         report = tmp_path / f"report-{name}"
         assert main(["report", str(results), "--out", str(report)]) == 0
         assert (report / "index.html").is_file() and (report / "tables" / "cells.csv").is_file()
-    [dataset] = [p for p in (artifacts / "datasets").iterdir() if p.is_dir()]
-    assert '"family": "metaworld"' in (dataset / "metadata.json").read_text()
+    datasets = [p for p in (artifacts / "datasets").iterdir() if p.is_dir()]
+    families = sorted(json.loads((p / "key.json").read_text())["family"] for p in datasets)
+    assert families == ["metaworld", "robosuite"]

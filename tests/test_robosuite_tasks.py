@@ -1,6 +1,7 @@
 """robosuite tasks keep the benchmark's task contract: gymnasium's checker passes, a reset seed
 alone fixes the episode, the horizon is a truncation (never a termination), success is robosuite's
-own `_check_success`, and registering the family does not import robosuite."""
+own `_check_success`, every task's objects sit in the shared slot layout, and registering the
+family (or its data family) does not import robosuite."""
 
 from __future__ import annotations
 
@@ -12,11 +13,13 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from benchmark.tasks import get_task
-from benchmark.tasks.robosuite.controllers import CONTROLLERS
+from benchmark.tasks.robosuite.controllers import CONTROLLERS, object_position
 from benchmark.tasks.robosuite.tasks import (
-    OBJECT_STATE_DIMS,
+    OBJECT_SLOTS,
+    OBS_DIM,
     PROPRIO_DIM,
     ROBOSUITE_TASKS,
+    SLOT_DIM,
     RobosuiteEnv,
     make_robosuite_env,
 )
@@ -40,10 +43,27 @@ def test_every_task_passes_gymnasiums_env_checker(env_name):
     env = make_robosuite_env(env_name)
     check_env(env.unwrapped, skip_render_check=True)
     obs, _ = env.reset(seed=0)
-    assert obs.shape == (PROPRIO_DIM + OBJECT_STATE_DIMS[env_name],)
+    assert obs.shape == (OBS_DIM,)
     assert env.action_space.shape == (7,)
     spec = get_task(f"robosuite/{env_name}")
     assert spec.horizon == ROBOSUITE_TASKS[env_name].horizon and spec.score is not None
+
+
+@pytest.mark.parametrize("env_name", sorted(ROBOSUITE_TASKS))
+def test_each_slot_holds_one_of_the_tasks_objects_and_the_rest_are_zero(env_name):
+    env = make_robosuite_env(env_name)
+    obs, _ = env.reset(seed=3)
+    sim_env = env.unwrapped.sim_env
+    raw = sim_env._get_observations(force_update=True)
+    objects = ROBOSUITE_TASKS[env_name].objects
+    for slot, name in enumerate(objects):
+        np.testing.assert_allclose(object_position(obs, slot), raw[f"{name}_pos"])
+        start = PROPRIO_DIM + slot * SLOT_DIM
+        np.testing.assert_allclose(obs[start + 3 : start + 7], raw[f"{name}_quat"])
+        np.testing.assert_allclose(obs[start + 7 : start + 10], raw[f"{name}_pos"] - obs[21:24])
+    assert not obs[PROPRIO_DIM + len(objects) * SLOT_DIM :].any()
+    assert len(objects) <= OBJECT_SLOTS
+    assert get_task(f"robosuite/{env_name}").data_family == "robosuite"
 
 
 @pytest.mark.parametrize("env_name", ["Lift", "PickPlace"])
@@ -91,7 +111,9 @@ def test_success_and_reward_come_from_robosuites_check_success():
 def test_listing_the_tasks_does_not_import_robosuite():
     code = (
         "import sys; from benchmark.tasks import task_names; "
+        "from benchmark.datasets.families import data_family_names; "
         "names = task_names(); assert 'robosuite/Lift' in names, names; "
+        "assert 'robosuite' in data_family_names(); "
         "assert 'robosuite' not in sys.modules, 'robosuite imported at registration'"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

@@ -72,7 +72,11 @@ DATA_FAMILIES: Registry[DataFamily] = Registry(
     "data family",
     ENTRY_POINT_GROUP,
     # Modules that register the built-in data families when imported.
-    builtin_modules=("benchmark.tasks.reskill.collect", "benchmark.tasks.metaworld_data"),
+    builtin_modules=(
+        "benchmark.tasks.reskill.collect",
+        "benchmark.tasks.metaworld_data",
+        "benchmark.tasks.robosuite.data",
+    ),
 )
 
 

@@ -1,6 +1,7 @@
-"""Scripted controllers for the robosuite tasks: pick (Lift) and pick-and-place (Stack).
+"""Scripted controllers for robosuite: pick and lift (Lift), carry and release at a point (Stack's
+pick-and-place, and the "robosuite" data family's place and stack).
 
-Each controller is a function of the current observation vector only (see
+Each controller is a function of the current observation vector (and its target) only (see
 `benchmark.tasks.robosuite.tasks` for its layout), as ReSkill's block controllers are: it works
 out the phase (reach above, descend, grasp, lift, carry, lower, release) from where the gripper,
 its fingers and the objects are, so that action noise which knocks an episode back a phase is
@@ -16,12 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from benchmark.tasks.robosuite.tasks import PROPRIO_DIM, SLOT_DIM, TABLE_TOP
+
 EEF_POS = slice(21, 24)
 FINGERS = slice(28, 30)
-OBJECT_A = slice(32, 35)
-"""The first object's position (Lift's cube, Stack's red cube A) in every task's vector."""
-STACK_B = slice(39, 42)
-"""Stack's green cube B (after cube A's position and quaternion)."""
+TABLE_HEIGHT = TABLE_TOP[2]
 
 GAIN = 10.0
 """Action per metre of position error (saturates at 10 cm: the OSC's 5 cm per step, halved)."""
@@ -42,6 +42,12 @@ STACK_CLEARANCE = 0.05
 Controller = Callable[[np.ndarray], tuple[np.ndarray, bool]]
 
 
+def object_position(obs: np.ndarray, slot: int) -> np.ndarray:
+    """The position of the object in observation slot `slot` (0: Lift's cube, Stack's cube A)."""
+    start = PROPRIO_DIM + slot * SLOT_DIM
+    return obs[start : start + 3]
+
+
 @dataclass(frozen=True)
 class Scene:
     """What a controller reads off an observation vector."""
@@ -51,9 +57,9 @@ class Scene:
     cube: np.ndarray
 
     @classmethod
-    def of(cls, obs: np.ndarray) -> Scene:
+    def of(cls, obs: np.ndarray, slot: int = 0) -> Scene:
         fingers = obs[FINGERS]
-        return cls(obs[EEF_POS], float(fingers[0] - fingers[1]), obs[OBJECT_A])
+        return cls(obs[EEF_POS], float(fingers[0] - fingers[1]), object_position(obs, slot))
 
     def near_cube(self) -> bool:
         offset = self.cube - self.eef
@@ -82,39 +88,45 @@ def _grasp(scene: Scene) -> np.ndarray:
     return _move(scene.eef, grasp_at, CLOSE)
 
 
-def lift(obs: np.ndarray, table_height: float = 0.8) -> tuple[np.ndarray, bool]:
-    """Lift: grasp the cube and raise it to LIFT_TO above the table."""
-    scene = Scene.of(obs)
-    done = scene.holding() and scene.cube[2] > table_height + LIFT_TO - 0.02
+def lift(
+    obs: np.ndarray, slot: int = 0, height: float = LIFT_TO, table_height: float = TABLE_HEIGHT
+) -> tuple[np.ndarray, bool]:
+    """Grasp the object in `slot` and raise it to `height` above the table."""
+    scene = Scene.of(obs, slot)
+    done = scene.holding() and scene.cube[2] > table_height + height - 0.02
     if not scene.holding():
         return _grasp(scene), done
-    target = np.array([*scene.eef[:2], table_height + LIFT_TO])
+    target = np.array([*scene.eef[:2], table_height + height])
     return _move(scene.eef, target, CLOSE), done
 
 
-def stack(obs: np.ndarray, table_height: float = 0.8) -> tuple[np.ndarray, bool]:
-    """Stack: grasp cube A, carry it over cube B, lower it onto B and let go."""
-    scene = Scene.of(obs)
-    cube_b = obs[STACK_B]
-    offset = scene.cube - cube_b
-    resting = np.linalg.norm(offset[:2]) < ALIGNED_XY and offset[2] < STACK_CLEARANCE + 0.01
+def carry_to(obs: np.ndarray, slot: int, release_at: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Grasp the object in `slot`, carry it up and over `release_at` (where its centre should be
+    when let go), lower it there, let go and back off upwards; done once the fingers are open."""
+    scene = Scene.of(obs, slot)
+    offset = scene.cube - release_at
+    resting = np.linalg.norm(offset[:2]) < ALIGNED_XY and offset[2] < 0.01
     if resting and not scene.holding():
-        # released on B: back off upwards with the fingers open
         return _move(scene.eef, scene.eef + np.array([0.0, 0.0, 0.05]), OPEN), bool(
             scene.gap > HELD_GAP
         )
     if not scene.holding():
         return _grasp(scene), False
-    carry_height = cube_b[2] + STACK_CLEARANCE + HOVER
+    carry_height = release_at[2] + HOVER
     if np.linalg.norm(offset[:2]) > ALIGNED_XY:
         if scene.cube[2] < carry_height - 0.02:  # up first, then across
             return _move(scene.eef, np.array([*scene.eef[:2], carry_height + 0.01]), CLOSE), False
-        target_xy = scene.eef[:2] - offset[:2]  # moves the cube, not the gripper, over B
+        target_xy = scene.eef[:2] - offset[:2]  # moves the object, not the gripper, over the point
         return _move(scene.eef, np.array([*target_xy, carry_height]), CLOSE), False
-    if offset[2] > STACK_CLEARANCE + 0.005:
-        lower_by = offset[2] - STACK_CLEARANCE
-        return _move(scene.eef, scene.eef - np.array([0.0, 0.0, lower_by]), CLOSE), False
+    if offset[2] > 0.005:
+        return _move(scene.eef, scene.eef - np.array([0.0, 0.0, offset[2]]), CLOSE), False
     return _move(scene.eef, scene.eef, OPEN), False
+
+
+def stack(obs: np.ndarray, slot: int = 0, onto: int = 1) -> tuple[np.ndarray, bool]:
+    """Stack: carry the object in `slot` (cube A) onto the one in `onto` (cube B) and let go."""
+    release_at = object_position(obs, onto) + np.array([0.0, 0.0, STACK_CLEARANCE])
+    return carry_to(obs, slot, release_at)
 
 
 CONTROLLERS: dict[str, Controller] = {"Lift": lift, "Stack": stack}

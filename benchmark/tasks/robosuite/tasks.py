@@ -8,11 +8,14 @@ What the env is, and why it is not robosuite's own `GymWrapper`:
   position and axis-angle rotation deltas, then the gripper (−1 open, +1 closed).
 - **Observation**: a fixed float64 vector, the same for every run. The proprioceptive part
   (`PROPRIO_KEYS`, 32 numbers: joint cosines, sines and velocities, end-effector position and
-  quaternion, gripper joint positions and velocities), then robosuite's `object-state` of the task
-  (object positions, orientations and their offsets to the gripper, in robosuite's own order; its
-  length per task is in `OBJECT_STATE_DIMS`). No cameras. The observables the vector does not use
-  (joint positions, accelerations, the site quaternion) are switched off, so robosuite does not
-  compute them at every physics substep.
+  quaternion, gripper joint positions and velocities), then `OBJECT_SLOTS` object slots of
+  `SLOT_DIM` numbers each: an object's position, its quaternion (robosuite's xyzw) and its
+  position relative to the end effector, for the task's objects in `RobosuiteTask.objects` order;
+  slots beyond the task's objects are zero. 72 numbers for every task, so that one skill model
+  (learned on the "robosuite" data family's scene, `benchmark.tasks.robosuite.data`) serves them
+  all. No cameras. The observables the vector does not use (joint positions, accelerations, the
+  site quaternion) are switched off, so robosuite does not compute them at every physics
+  substep.
 - **Episodes end by time only**: `terminated` is always False; step `horizon` is `truncated`.
   robosuite's `GymWrapper` reports the horizon as `terminated`, which would make a learner treat
   a time limit as a terminal state. robosuite runs with `ignore_done=True` and the gymnasium
@@ -50,7 +53,8 @@ from benchmark.tasks.base import Score, TaskSpec
 
 __all__ = [
     "FAMILY",
-    "OBJECT_STATE_DIMS",
+    "OBJECT_SLOTS",
+    "OBS_DIM",
     "PROPRIO_DIM",
     "PROPRIO_KEYS",
     "ROBOSUITE_TASKS",
@@ -59,7 +63,8 @@ __all__ = [
 ]
 
 FAMILY = "robosuite"
-TASK_VERSION = "1"
+TASK_VERSION = "2"
+"""2: the object slots (version 1 appended robosuite's own `object-state`, 10 to 56 numbers)."""
 CONTROL_FREQ = 20
 """Policy steps per simulated second (robosuite's default)."""
 PROPRIO_KEYS = (
@@ -75,6 +80,13 @@ PROPRIO_KEYS = (
 UNUSED_OBSERVABLES = ("robot0_joint_pos", "robot0_joint_acc", "robot0_eef_quat_site")
 """Robot observables robosuite computes by default that the observation does not use."""
 PROPRIO_DIM = 32
+OBJECT_SLOTS = 4
+"""Object slots in every observation (PickPlace has four objects; fewer leave slots at zero)."""
+SLOT_DIM = 10
+"""Per object: position (3), quaternion (4), position minus the end effector's (3)."""
+OBS_DIM = PROPRIO_DIM + OBJECT_SLOTS * SLOT_DIM
+DATA_FAMILY = "robosuite"
+"""The data family (`benchmark.tasks.robosuite.data`) whose skills every robosuite task uses."""
 
 
 @dataclass(frozen=True)
@@ -87,31 +99,27 @@ class RobosuiteTask:
     """Policy steps per episode."""
     what: str
     """One line for `benchmark list`."""
+    objects: tuple[str, ...]
+    """robosuite's names of the objects the observation's slots hold, in slot order."""
 
 
 ROBOSUITE_TASKS = {
     task.env_name: task
     for task in (
-        RobosuiteTask("Lift", 500, "lift the cube 4 cm above the table"),
-        RobosuiteTask("Stack", 500, "place the red cube on the green one"),
-        RobosuiteTask("PickPlaceCan", 500, "move the can into its bin compartment"),
-        RobosuiteTask("NutAssemblySquare", 500, "fit the square nut onto its peg"),
+        RobosuiteTask("Lift", 500, "lift the cube 4 cm above the table", ("cube",)),
+        RobosuiteTask("Stack", 500, "place the red cube on the green one", ("cubeA", "cubeB")),
+        RobosuiteTask("PickPlaceCan", 500, "move the can into its bin compartment", ("Can",)),
+        RobosuiteTask("NutAssemblySquare", 500, "fit the square nut onto its peg", ("SquareNut",)),
         RobosuiteTask(
-            "PickPlace", 1000, "move all four objects (milk, bread, cereal, can) into their bins"
+            "PickPlace",
+            1000,
+            "move all four objects (milk, bread, cereal, can) into their bins",
+            ("Milk", "Bread", "Cereal", "Can"),
         ),
     )
 }
 """The tasks, by robosuite name. Horizons: robosuite's benchmarking horizon of 500 policy steps
 (25 s at 20 Hz); twice that for the four-object PickPlace."""
-
-OBJECT_STATE_DIMS = {
-    "Lift": 10,
-    "Stack": 23,
-    "PickPlaceCan": 14,
-    "NutAssemblySquare": 14,
-    "PickPlace": 56,
-}
-"""Length of each task's `object-state` (checked against robosuite when an env is built)."""
 
 Obs = npt.NDArray[np.float64]
 Act = npt.NDArray[np.float32]
@@ -138,16 +146,58 @@ def _quiet_robosuite_import() -> Any:
     return robosuite
 
 
-class RobosuiteEnv(gym.Env[Obs, Act]):
-    """A robosuite environment as a gymnasium env with the benchmark's contract (see module)."""
+@dataclass(frozen=True)
+class Placement:
+    """A uniform placement of a scene's objects on the table at every reset, each at a random
+    yaw (robosuite's `UniformRandomSampler`), in place of the env's own narrower one."""
 
-    def __init__(self, env_name: str, seed: int = 0) -> None:
-        if env_name not in ROBOSUITE_TASKS:
-            raise ValueError(
-                f"{env_name!r} is not a registered robosuite task; known: {sorted(ROBOSUITE_TASKS)}"
-            )
+    x_range: tuple[float, float]
+    """Range of the objects' x about the table's centre (m)."""
+    y_range: tuple[float, float]
+    """Range of the objects' y about the table's centre (m)."""
+
+
+TABLE_TOP = (0.0, 0.0, 0.8)
+"""The centre of the table's top in Lift's and Stack's scenes (robosuite's `table_offset`)."""
+
+
+class RobosuiteEnv(gym.Env[Obs, Act]):
+    """A robosuite environment as a gymnasium env with the benchmark's contract (see module).
+
+    Args:
+        env_name: robosuite's environment (`robosuite.make(env_name, ...)`).
+        objects: robosuite's names of the objects the observation's slots hold, in order.
+        horizon: policy steps per episode.
+        seed: seed of the env's generator until the first `reset(seed=...)`.
+        placement: where objects go at a reset, if not where `env_name` puts them.
+    """
+
+    def __init__(
+        self,
+        env_name: str,
+        objects: tuple[str, ...],
+        horizon: int,
+        seed: int = 0,
+        placement: Placement | None = None,
+    ) -> None:
+        if len(objects) > OBJECT_SLOTS:
+            raise ValueError(f"{env_name}: {len(objects)} objects, but {OBJECT_SLOTS} slots")
         robosuite = _quiet_robosuite_import()
-        self.env_name = env_name
+        self.env_name, self.objects = env_name, objects
+        extra: dict[str, Any] = {}
+        if placement is not None:
+            from robosuite.utils.placement_samplers import UniformRandomSampler
+
+            extra["placement_initializer"] = UniformRandomSampler(
+                name="ObjectSampler",
+                x_range=list(placement.x_range),
+                y_range=list(placement.y_range),
+                rotation=None,  # a random yaw
+                ensure_object_boundary_in_range=False,
+                ensure_valid_placement=True,
+                reference_pos=np.array(TABLE_TOP),
+                z_offset=0.01,
+            )
         self.sim_env: Any = robosuite.make(
             env_name,
             robots="Panda",
@@ -158,26 +208,29 @@ class RobosuiteEnv(gym.Env[Obs, Act]):
             reward_shaping=False,
             reward_scale=1.0,
             control_freq=CONTROL_FREQ,
-            horizon=ROBOSUITE_TASKS[env_name].horizon,
+            horizon=horizon,
             ignore_done=True,
             hard_reset=False,
             seed=seed,
+            **extra,
         )
+        if placement is not None:  # draw placements from the env's own (re-seeded) generator
+            self.sim_env.placement_initializer.rng = self.sim_env.rng
         for name in UNUSED_OBSERVABLES:
             self.sim_env.modify_observable(name, "enabled", False)
         low, high = self.sim_env.action_spec
         self.action_space = Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
-        dim = PROPRIO_DIM + OBJECT_STATE_DIMS[env_name]
-        self.observation_space = Box(-np.inf, np.inf, shape=(dim,), dtype=np.float64)
+        self.observation_space = Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
 
     def _vector(self, observations: dict[str, Any]) -> Obs:
-        parts = [np.asarray(observations[key], dtype=np.float64) for key in PROPRIO_KEYS]
-        parts.append(np.asarray(observations["object-state"], dtype=np.float64))
-        vector = np.concatenate(parts)
-        if vector.shape != self.observation_space.shape:
-            raise RuntimeError(
-                f"robosuite {self.env_name}: observation has {vector.shape[0]} numbers, expected "
-                f"{self.observation_space.shape}; robosuite's observables changed"
+        vector = np.zeros(OBS_DIM)
+        vector[:PROPRIO_DIM] = np.concatenate([observations[key] for key in PROPRIO_KEYS])
+        eef = np.asarray(observations["robot0_eef_pos"], dtype=np.float64)
+        for i, name in enumerate(self.objects):
+            pos = np.asarray(observations[f"{name}_pos"], dtype=np.float64)
+            start = PROPRIO_DIM + i * SLOT_DIM
+            vector[start : start + SLOT_DIM] = np.concatenate(
+                [pos, observations[f"{name}_quat"], pos - eef]
             )
         return vector
 
@@ -203,8 +256,13 @@ class RobosuiteEnv(gym.Env[Obs, Act]):
 
 def make_robosuite_env(env_name: str) -> gym.Env[Obs, Act]:
     """A fresh env for robosuite task `env_name` (e.g. 'Lift'), keeping the benchmark's contract."""
-    env: gym.Env[Obs, Act] = RobosuiteEnv(env_name)
-    return gym.wrappers.TimeLimit(env, max_episode_steps=ROBOSUITE_TASKS[env_name].horizon)
+    if env_name not in ROBOSUITE_TASKS:
+        raise ValueError(
+            f"{env_name!r} is not a registered robosuite task; known: {sorted(ROBOSUITE_TASKS)}"
+        )
+    task = ROBOSUITE_TASKS[env_name]
+    env: gym.Env[Obs, Act] = RobosuiteEnv(env_name, task.objects, task.horizon)
+    return gym.wrappers.TimeLimit(env, max_episode_steps=task.horizon)
 
 
 _SCORE = Score(
@@ -223,10 +281,11 @@ def _spec(task: RobosuiteTask) -> TaskSpec:
         score=_SCORE,
         description=(
             f"robosuite {task.env_name}: {task.what}; Panda, OSC_POSE at {CONTROL_FREQ} Hz, "
-            f"7-d action in [-1, 1], {PROPRIO_DIM + OBJECT_STATE_DIMS[task.env_name]}-d state "
-            f"observation (no cameras), sparse reward, success from _check_success"
+            f"7-d action in [-1, 1], {OBS_DIM}-d state observation (no cameras), sparse reward, "
+            f"success from _check_success"
         ),
         version=TASK_VERSION,
+        data_family=DATA_FAMILY,
     )
 
 

@@ -1,0 +1,259 @@
+"""The "robosuite" data family: scripted table-top manipulation with ReSkill's Perlin action noise.
+
+The scene is robosuite's own table with the Panda (OSC_POSE at 20 Hz, as the tasks), holding one
+cube (robosuite's Lift scene) or two (Stack's red and green cubes), placed anywhere in a 24 cm
+square at a random yaw at every reset (`SCENE_PLACEMENT`; the tasks place them within ±3 cm and
+±8 cm). Observations have the tasks' layout (`benchmark.tasks.robosuite.tasks`: proprioception,
+then four object slots), so one skill model serves every robosuite task.
+
+Per episode `i` of a dataset with seed `s`, the generator `episode_rng(s, i)` draws, in order
+(`_episode_draws`): the controller (uniformly from `CONTROLLERS`, each a primitive in one scene),
+which cube it handles, the primitive's target (a lift height; a place point at a distance and
+direction from where the cube starts), the env's reset seed, and then ReSkill's Perlin noise on
+xyz (none on rotation or the gripper; an OSC_POSE unit is 5 cm, as a Fetch one, so the noise moves
+the hand as far as in ReSkill's data). Each step stores the observation (float32) and the action
+the env executed (controller + noise, clipped to [-1, 1]); the episode stops at the first step its
+goal is reached (`SceneGoalEnv`'s `info["success"]`) or after `MAX_STEPS`; episodes of 11 steps
+or fewer are dropped (sub-sequence length 10). Same arguments, byte-identical files, whatever the
+number of workers.
+
+Not covered: the downstream PickPlace and NutAssembly scenes' bins and peg, cylinders and other
+shapes, and an insertion primitive; skills learned here carry reach, grasp, lift, carry and place
+motions over to them, in states the data has not seen.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+
+from benchmark.datasets.collection import collection_counts, episode_rng, run_in_chunks
+from benchmark.datasets.families import DataFamily, register_data_family
+from benchmark.datasets.format import Demonstrations, Episode, describe_files
+from benchmark.tasks.reskill import controllers as reskill_noise
+from benchmark.tasks.robosuite import controllers
+from benchmark.tasks.robosuite.tasks import (
+    DATA_FAMILY,
+    OBS_DIM,
+    TASK_VERSION,
+    Placement,
+    RobosuiteEnv,
+)
+
+COLLECTOR_VERSION = "1"
+DEFAULT_EPISODES = 40_000
+"""As ReSkill's block data (and the skill presets' `dataset_episodes`); no paper fixes a number
+for this setting."""
+SUBSEQ_LEN = 10
+ACTION_DIM = 7
+MAX_STEPS = 150
+"""Steps an episode may last (7.5 s at 20 Hz; the noiseless controllers need 40-120)."""
+SCENE_PLACEMENT = Placement(x_range=(-0.12, 0.12), y_range=(-0.12, 0.12))
+SCENES = {"one-cube": ("Lift", ("cube",)), "two-cubes": ("Stack", ("cubeA", "cubeB"))}
+"""Each scene: the robosuite env whose table and objects it uses, and the objects, in slot order."""
+CONTROLLERS = (
+    "one-cube/lift",
+    "one-cube/place",
+    "two-cubes/lift",
+    "two-cubes/place",
+    "two-cubes/stack",
+)
+"""Scene and primitive of each controller, in the order `episode_info.npy` counts them."""
+LIFT_HEIGHTS = (0.06, 0.2)
+"""Range of a lift's target height of the cube above the table (m)."""
+PLACE_DISTANCES = (0.08, 0.16)
+"""Range of a place's distance from the cube's start to its target (m)."""
+PLACE_REACH = 0.15
+"""A place target's x and y stay within this of the table's centre (m): a target beyond it is
+mirrored through the cube's start, then clipped."""
+RELEASE_HEIGHT = 0.03
+"""A placed cube's centre above the table when let go (m): half its size, plus 5-10 mm."""
+GOAL_TOLERANCE = 0.02
+"""A place or stack goal is reached with the cube's centre within this of the target (m)."""
+
+
+@dataclass(frozen=True)
+class EpisodeTask:
+    """What one episode's controller does in its scene."""
+
+    primitive: str
+    """"lift", "place" or "stack"."""
+    slot: int
+    """The cube it handles (its observation slot)."""
+    height: float
+    """lift: the cube's target height above the table (m)."""
+    direction: float
+    """place: the direction (rad) from the cube's start to its target."""
+    distance: float
+    """place: the distance (m) from the cube's start to its target."""
+
+
+def _episode_draws(seed: int, index: int) -> tuple[np.random.Generator, int, EpisodeTask, int]:
+    """Episode `index`'s first draws, in order: its controller, its task and its reset seed;
+    the generator goes on to draw the noise."""
+    rng = episode_rng(seed, index)
+    controller = int(rng.integers(len(CONTROLLERS)))
+    scene, primitive = CONTROLLERS[controller].split("/")
+    slot = int(rng.integers(len(SCENES[scene][1])))
+    task = EpisodeTask(
+        primitive=primitive,
+        slot=slot,
+        height=float(rng.uniform(*LIFT_HEIGHTS)),
+        direction=float(rng.uniform(0.0, 2 * np.pi)),
+        distance=float(rng.uniform(*PLACE_DISTANCES)),
+    )
+    return rng, controller, task, int(rng.integers(2**31 - 1))
+
+
+class SceneGoalEnv(gym.Wrapper[Any, Any, Any, Any]):
+    """A scene env with one episode's goal: `info["success"]` says whether `task` is done (the
+    cube lifted to its height, or resting at its target with the fingers open), and `act` is the
+    scripted controller's action for it."""
+
+    def __init__(self, env: RobosuiteEnv, task: EpisodeTask) -> None:
+        super().__init__(env)
+        self.task = task
+        self.place_at = np.zeros(3)
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        start = controllers.object_position(obs, self.task.slot)
+        angle = self.task.direction
+        way = self.task.distance * np.array([np.cos(angle), np.sin(angle)])
+        xy = start[:2] + way
+        if np.any(np.abs(xy) > PLACE_REACH):  # off the reachable square: the other way instead
+            xy = start[:2] - way
+        xy = np.clip(xy, -PLACE_REACH, PLACE_REACH)
+        self.place_at = np.array([*xy, controllers.TABLE_HEIGHT + RELEASE_HEIGHT])
+        return obs, {**info, "success": float(self.achieved(obs))}
+
+    def release_point(self, obs: np.ndarray) -> np.ndarray:
+        """Where a place or stack lets the cube go (a stack's follows the other cube)."""
+        if self.task.primitive == "stack":
+            other = controllers.object_position(obs, 1 - self.task.slot)
+            return other + np.array([0.0, 0.0, controllers.STACK_CLEARANCE])
+        return self.place_at
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        """The scripted controller's action for this episode's task."""
+        if self.task.primitive == "lift":
+            return controllers.lift(obs, self.task.slot, self.task.height)[0]
+        return controllers.carry_to(obs, self.task.slot, self.release_point(obs))[0]
+
+    def achieved(self, obs: np.ndarray) -> bool:
+        cube = controllers.object_position(obs, self.task.slot)
+        if self.task.primitive == "lift":
+            return bool(cube[2] > controllers.TABLE_HEIGHT + self.task.height - 0.02)
+        scene = controllers.Scene.of(obs, self.task.slot)
+        at_target = np.linalg.norm(cube - self.release_point(obs)) < GOAL_TOLERANCE
+        return bool(at_target and scene.gap > controllers.HELD_GAP)
+
+    def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, reward, terminated, truncated, {**info, "success": float(self.achieved(obs))}
+
+
+@functools.cache
+def _scene_env(scene: str) -> RobosuiteEnv:
+    """One env per scene and process."""
+    env_name, objects = SCENES[scene]
+    return RobosuiteEnv(env_name, objects, MAX_STEPS, placement=SCENE_PLACEMENT)
+
+
+def _goal_env(controller: int, task: EpisodeTask) -> SceneGoalEnv:
+    return SceneGoalEnv(_scene_env(CONTROLLERS[controller].split("/")[0]), task)
+
+
+def run_episode(seed: int, index: int, noise: bool) -> Episode:
+    """One scripted episode (see the module docstring)."""
+    rng, controller, task, env_seed = _episode_draws(seed, index)
+    added = np.zeros((MAX_STEPS, ACTION_DIM))
+    if noise:
+        added[:, :3] = reskill_noise.action_noise(rng, MAX_STEPS)[:, :3]
+    env = _goal_env(controller, task)
+    obs, _ = env.reset(seed=env_seed)
+    observations = np.empty((MAX_STEPS, OBS_DIM), dtype=np.float32)
+    actions = np.empty((MAX_STEPS, ACTION_DIM), dtype=np.float32)
+    success, n = False, 0
+    for t in range(MAX_STEPS):
+        action = np.clip(env.act(obs) + added[t], -1.0, 1.0)
+        observations[t], actions[t] = obs, action
+        n = t + 1
+        obs, _, _, _, info = env.step(action.astype(np.float32))
+        if info["success"]:
+            success = True
+            break
+    return Episode(index, controller, success, observations[:n], actions[:n])
+
+
+def replay_start(seed: int, index: int, controller: int) -> tuple[Any, int, int]:
+    """Demonstration `index`'s scene with its goal, its reset seed, and the episode limit."""
+    _, drawn, task, env_seed = _episode_draws(seed, index)
+    if drawn != controller:
+        raise ValueError(f"episode {index} of seed {seed} is controller {drawn}, not {controller}")
+    return _goal_env(controller, task), env_seed, MAX_STEPS
+
+
+def _run_chunk(args: tuple[int, list[int], bool]) -> list[Episode]:
+    seed, indices, noise = args
+    return [run_episode(seed, index, noise) for index in indices]
+
+
+def dataset_key(episodes: int, seed: int, noise: bool = True) -> dict[str, Any]:
+    """Everything that determines a dataset (the artifact's content address)."""
+    return {
+        "kind": "robosuite-scripted-demos",
+        "collector_version": COLLECTOR_VERSION,
+        "family": DATA_FAMILY,
+        "task_version": TASK_VERSION,
+        "controllers": list(CONTROLLERS),
+        "episodes": int(episodes),
+        "seed": int(seed),
+        "noise": reskill_noise.noise_key(noise),
+        "max_steps": MAX_STEPS,
+        "drop_episodes_up_to_steps": SUBSEQ_LEN + 1,
+    }
+
+
+def collect_demonstrations(
+    episodes: int, seed: int, *, noise: bool, workers: int, progress: bool
+) -> Demonstrations:
+    """The kept episodes and their metadata: counts and successes per controller."""
+    results = run_in_chunks(
+        _run_chunk, lambda indices: (seed, indices, noise), episodes, workers, "robosuite demos",
+        progress,
+    )  # fmt: skip
+    kept = [ep for ep in results if len(ep.actions) > SUBSEQ_LEN + 1]
+    meta = {
+        **collection_counts(kept, episodes, CONTROLLERS),
+        "obs_dim": OBS_DIM,
+        "action_dim": ACTION_DIM,
+        "files": describe_files(
+            observations="the robosuite tasks' 72-d observation before each action",
+            actions="controller action + noise, clipped to [-1, 1] (what the env executed)",
+            act_dim=ACTION_DIM,
+        ),
+        "source": "this project's scripted controllers (benchmark.tasks.robosuite.controllers)",
+    }
+    return Demonstrations(kept, OBS_DIM, ACTION_DIM, meta)
+
+
+register_data_family(
+    DataFamily(
+        name=DATA_FAMILY,
+        collect=collect_demonstrations,
+        dataset_key=dataset_key,
+        default_episodes=DEFAULT_EPISODES,
+        default_episodes_note="as ReSkill's block data",
+        source="this project (robosuite)",
+        collector=(
+            "scripted lift, place and stack on a table with one or two randomly placed cubes, "
+            "with ReSkill's Perlin action noise"
+        ),
+        replay_start=replay_start,
+    )
+)

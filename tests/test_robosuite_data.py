@@ -1,0 +1,51 @@
+"""The "robosuite" data family: scripted lift, place and stack on a table of randomly placed cubes,
+seeded per episode, in the tasks' observation layout, replayable from each episode's reset seed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from benchmark.datasets.families import get_data_family
+from benchmark.tasks.robosuite import data
+from benchmark.tasks.robosuite.controllers import object_position
+from benchmark.tasks.robosuite.tasks import OBS_DIM, TABLE_TOP
+
+pytest.importorskip("robosuite")
+
+
+def test_collection_is_seeded_per_episode_and_replays_from_its_reset_seed():
+    family = get_data_family("robosuite")
+    first = family.collect(3, 5, noise=True, workers=1, progress=False)
+    again = family.collect(3, 5, noise=True, workers=1, progress=False)
+    assert len(first.episodes) == len(again.episodes) > 0
+    for a, b in zip(first.episodes, again.episodes, strict=True):
+        np.testing.assert_array_equal(a.observations, b.observations)
+        np.testing.assert_array_equal(a.actions, b.actions)
+        assert a.observations.shape[1] == OBS_DIM and np.all(np.abs(a.actions) <= 1.0)
+    assert family.replay_start is not None
+    for episode in first.episodes:
+        env, reset_seed, limit = family.replay_start(5, episode.index, episode.controller)
+        obs, _ = env.reset(seed=reset_seed)
+        np.testing.assert_allclose(obs, episode.observations[0], atol=1e-6)
+        assert limit == data.MAX_STEPS
+
+
+def test_the_scene_places_its_cubes_across_a_wider_square_than_the_tasks():
+    env = data.RobosuiteEnv("Stack", ("cubeA", "cubeB"), 10, placement=data.SCENE_PLACEMENT)
+    offsets = []
+    for seed in range(12):
+        obs, _ = env.reset(seed=seed)
+        for slot in (0, 1):
+            offsets.append(object_position(obs, slot)[:2] - np.array(TABLE_TOP[:2]))
+    spread = np.abs(np.array(offsets))
+    assert spread.max() <= 0.12 + 1e-9
+    assert spread.max() > 0.08, "Stack's own sampler stays within 8 cm; the scene must go wider"
+
+
+def test_noiseless_controllers_reach_their_goals_in_at_least_nine_of_ten_episodes():
+    demos = data.collect_demonstrations(10, 1000, noise=False, workers=1, progress=False)
+    by_controller = demos.metadata["by_controller"]
+    solved = sum(counts["successes"] for counts in by_controller.values())
+    assert solved >= 9, by_controller
+    assert len({ep.controller for ep in demos.episodes}) >= 3, "seed 1000 mixes the controllers"
