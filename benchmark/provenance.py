@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import importlib.metadata
 import platform
@@ -58,6 +59,19 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
+def numerics_platform() -> str:
+    """The CPU code paths a run's floats depend on, e.g. "AVX2-AuthenticAMD": torch's kernel set
+    (AVX2, AVX512) and the CPU's vendor (MKL picks its matmul kernels by both). Two machines that
+    differ here give the same seeded run with different last digits (docs/known-gaps.md)."""
+    vendor = platform.processor() or "unknown"
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("vendor_id"):
+                vendor = line.split(":", 1)[1].strip()
+                break
+    return f"{torch.backends.cpu.get_cpu_capability()}-{vendor}"
+
+
 def collect(seed: int, run_id: str, device: str) -> dict[str, Any]:
     """One session's provenance (a run resumed later gets one more session entry)."""
     return {
@@ -72,5 +86,6 @@ def collect(seed: int, run_id: str, device: str) -> dict[str, Any]:
         "machine": platform.machine(),
         "host": socket.gethostname(),
         "torch_threads": torch.get_num_threads(),
+        "numerics": numerics_platform(),
         "device": device,
     }

@@ -113,15 +113,16 @@ def toy_family(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
 def test_external_family_is_listed_collected_and_trained_on(
     toy_family: None, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert data_family_names() == ["blocks", "hook", "metaworld", "toy"]
+    assert data_family_names() == ["blocks", "hook", "metaworld", "robosuite", "toy"]
     with pytest.raises(SystemExit):
         main(["dataset", "--help"])
     listing = " ".join(capsys.readouterr().out.split())
-    assert "{blocks,hook,metaworld,toy}" in listing and "hook, metaworld or toy" in listing
+    assert "{blocks,hook,metaworld,robosuite,toy}" in listing
+    assert "metaworld, robosuite or toy" in listing
     with pytest.raises(SystemExit):
         main(["--help"])
     commands = " ".join(capsys.readouterr().out.split())
-    assert "collect a ReSkill / MetaWorld / Toy demonstration dataset" in commands
+    assert "collect a ReSkill / MetaWorld / robosuite / Toy demonstration dataset" in commands
 
     root = tmp_path / "artifacts"
     assert main(["dataset", "toy", "--root", str(root)]) == 0

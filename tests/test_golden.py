@@ -3,8 +3,16 @@ evaluation and training-episode rows of two short seeded runs (a flat and a skil
 small skill model's content key and weights are reproduced byte for byte against the copies in
 `tests/golden/`, recorded before the architecture refactor.
 
+The runs and the skill model are floats from torch, MKL and numpy, whose kernels differ between
+CPUs: the same seeded run differs in its last digits on a machine with other kernels
+(`benchmark.provenance.numerics_platform`). Their copies for such a machine live in
+`tests/golden/platforms/<platform>/` and are used there; elsewhere the copies in `tests/golden/`
+(recorded on the first development machine). A platform's copies are recorded from a commit whose
+default copies pass on their own machine, so both sets hold the same code's numbers.
+
 To re-record after a change that is meant to change numbers: `GOLDEN_UPDATE=1 pytest
-tests/test_golden.py`, and say why in the commit message.
+tests/test_golden.py` (the default copies; `GOLDEN_UPDATE=platform` this machine's platform
+copies), and say why in the commit message.
 """
 
 from __future__ import annotations
@@ -21,6 +29,7 @@ import pytest
 import torch
 
 from benchmark.__main__ import main
+from benchmark.provenance import numerics_platform
 from benchmark.report import ReportOptions, generate_report
 from benchmark.tasks.base import Reference, Score
 from tests.synthetic_results import (
@@ -31,7 +40,10 @@ from tests.synthetic_results import (
 )
 
 GOLDEN = Path(__file__).parent / "golden"
-UPDATE = os.environ.get("GOLDEN_UPDATE") == "1"
+UPDATE = os.environ.get("GOLDEN_UPDATE") in ("1", "platform")
+PLATFORM = GOLDEN / "platforms" / numerics_platform()
+PLATFORM_DEPENDENT = ("runs/", "skills/")
+"""Golden files whose floats come from the CPU's kernels (the report's tables do not)."""
 
 TASKS = [
     SyntheticTask(
@@ -92,9 +104,17 @@ def curve(method: str, task: str, seed: int, steps: np.ndarray) -> np.ndarray:
     return np.asarray(offset + 0.07 * seed + 0.013 * np.arange(len(steps)), dtype=float)
 
 
+def golden_path(name: str) -> Path:
+    """Where golden file `name` is for this machine: its platform's copy if there is one."""
+    recording = os.environ.get("GOLDEN_UPDATE") == "platform"
+    if name.startswith(PLATFORM_DEPENDENT) and (recording or (PLATFORM / name).is_file()):
+        return PLATFORM / name
+    return GOLDEN / name
+
+
 def check(name: str, produced: bytes) -> None:
     """Compare `produced` with the golden file `name` byte for byte (update mode: record it)."""
-    path = GOLDEN / name
+    path = golden_path(name)
     if UPDATE:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(produced)

@@ -19,12 +19,13 @@ from algorithms.skills.model import SkillModel
 from benchmark.__main__ import main
 from benchmark.artifact_plan import plan_artifacts
 from benchmark.artifacts import ArtifactStore
+from benchmark.launchers.builds import artifact_chains, build_artifacts
 from benchmark.launchers.display import Display
 from benchmark.launchers.local import launch
 from benchmark.plan import expand
 from benchmark.runner import RunOptions, run_cell
 from benchmark.spec import SuiteError, validate_suite
-from tests.helpers import RandomActingAlgorithm
+from tests.helpers import TINY_HIERARCHICAL, RandomActingAlgorithm
 
 TINY_SKILLS = {
     "dataset_episodes": 12,
@@ -157,3 +158,30 @@ def test_a_launched_cell_only_loads_its_skill_model_and_run_cell_alone_builds_it
     )
     assert result.status == "done"
     assert plan_artifacts([cell], ArtifactStore(artifacts)).missing() == []  # built there
+
+
+def test_two_workers_build_each_chain_once_into_the_same_bytes_as_one_worker(tmp_path):
+    # two data families: two chains (a dataset, then the skill model on it), one per worker
+    two_families = {
+        **suite(),
+        "tasks": ["reskill/place_multigoal", "reskill/hook"],
+        "algorithms": {"dsr": TINY_HIERARCHICAL},
+    }
+    cells = expand(validate_suite(two_families, "s.yaml"))
+    chains = artifact_chains(plan_artifacts(cells, ArtifactStore(tmp_path / "plan")).missing())
+    assert [[a.kind for a in chain] for chain in chains] == [["datasets", "skills"]] * 2
+    manifests, logs = {}, {}
+    for workers in (1, 2):
+        root = tmp_path / f"workers-{workers}"
+        log: list[str] = []
+        build_artifacts(cells, ArtifactStore(root), _LoggedDisplay(2, log, root), workers)
+        manifests[workers] = {
+            str(p.relative_to(root)): p.read_text() for p in sorted(root.rglob("manifest.json"))
+        }
+        logs[workers] = [" ".join(line.split()[:2]) for line in log]
+    assert len(manifests[1]) == 4 and manifests[2] == manifests[1]
+    for chain in chains:
+        dataset, model = (f"{a.kind}/{a.hash}" for a in chain)
+        for log in logs.values():
+            assert log.count(f"built {dataset}") == log.count(f"built {model}") == 1
+            assert log.index(f"built {dataset}") < log.index(f"building {model}")

@@ -1,7 +1,8 @@
 """The local launcher: a spawn-context process pool, one run per worker, with a live display.
 
-First it builds the missing datasets and skill models the cells need (`benchmark.artifact_plan`),
-each once, in this process; then the runs start, and each only loads the ones it needs.
+First it builds the missing datasets and skill models the cells need, each once, independent
+chains in parallel over the workers (`benchmark.launchers.builds`); then the runs start, and each
+only loads the ones it needs.
 
 Ctrl-C once: every running run checkpoints at its next episode start and stops; cells not started
 yet are not started. Ctrl-C twice: the workers are killed at once (their last checkpoints remain).
@@ -29,9 +30,9 @@ from typing import Any
 
 import torch
 
-from benchmark.artifact_plan import PlannedSkillModel, build_artifact, plan_artifacts
 from benchmark.artifacts import ArtifactStore
-from benchmark.cost import one_torch_thread, planned_work
+from benchmark.cost import planned_work
+from benchmark.launchers.builds import build_artifacts
 from benchmark.launchers.display import Display
 from benchmark.resolved import ResolvedRun
 from benchmark.runner import RunOptions, RunResult, run_cell
@@ -103,36 +104,6 @@ def skip_finished(
     return todo
 
 
-def build_artifacts(cells: Sequence[ResolvedRun], store: ArtifactStore, display: Display) -> None:
-    """Build the missing artifacts the cells need (`benchmark.artifact_plan`), each once, before
-    any cell starts. A failed build is shown and the launch goes on: the cells needing it fail at
-    their start, saying that it is missing.
-
-    Args:
-        cells: the cells the launch runs.
-        store: the artifact store.
-        display: shows each build's start and end.
-    """
-    plan = plan_artifacts(cells, store)
-    failed: set[Path] = set()
-    for artifact in plan.missing():
-        name = f"{artifact.kind}/{artifact.hash}"
-        display.build_started(name, f"{artifact.what} (for {len(plan.users[artifact.path])} cells)")
-        started = time.monotonic()
-        try:
-            if isinstance(artifact, PlannedSkillModel) and artifact.dataset.path in failed:
-                raise RuntimeError(
-                    f"its dataset {artifact.dataset.kind}/{artifact.dataset.hash} was not built"
-                )
-            with one_torch_thread():  # as in the runs: the thread count shapes the floats
-                build_artifact(artifact, store)
-        except Exception as error:
-            failed.add(artifact.path)
-            display.build_finished(name, "failed", f"{type(error).__name__}: {error}")
-        else:
-            display.build_finished(name, "built", f"in {time.monotonic() - started:.1f} s")
-
-
 def record_result(
     summary: Summary,
     display: Display,
@@ -178,7 +149,7 @@ def launch(
     display.expect(planned_work(todo, results, store, workers), workers)
     options = dataclasses.replace(options, build_artifacts=False)  # built here, before the cells
     with display:
-        build_artifacts(todo, store, display)
+        build_artifacts(todo, store, display, workers)
         if workers == 1:
             _launch_here(todo, results, options, display, summary)
         else:

@@ -19,12 +19,12 @@ from typing import Any
 
 from benchmark.artifacts import ArtifactStore
 from benchmark.cost import planned_work
+from benchmark.launchers.builds import build_artifacts
 from benchmark.launchers.display import Display
 from benchmark.launchers.local import (
     TORCH_THREADS,
     Summary,
     _StopSignal,
-    build_artifacts,
     default_workers,
     record_result,
     show_progress,

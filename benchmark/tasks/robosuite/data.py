@@ -249,7 +249,7 @@ register_data_family(
         dataset_key=dataset_key,
         default_episodes=DEFAULT_EPISODES,
         default_episodes_note="as ReSkill's block data",
-        source="this project (robosuite)",
+        source="robosuite",
         collector=(
             "scripted lift, place and stack on a table with one or two randomly placed cubes, "
             "with ReSkill's Perlin action noise"

@@ -1,0 +1,161 @@
+"""A launch's build phase: the missing datasets and skill models its cells need, before any cell.
+
+The missing artifacts (`benchmark.artifact_plan`) form chains: a dataset, then the skill models
+trained on it (a chain whose dataset exists holds only models). Chains are independent, so with
+more than one worker they are built in parallel, one chain per worker process, as the cost model
+schedules them (`benchmark.cost.SuiteEstimate.build_wall_seconds`); within a chain they go in
+order. Every build runs on one torch thread, as the runs do (the thread count shapes the floats),
+so an artifact's bytes do not depend on the number of workers. A failed build is shown and the
+launch goes on: the cells needing it fail at their start, saying that it is missing.
+"""
+
+from __future__ import annotations
+
+import functools
+import multiprocessing
+import queue
+import time
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from pathlib import Path
+from typing import Any
+
+from benchmark.artifact_plan import (
+    PlannedArtifact,
+    PlannedDataset,
+    PlannedSkillModel,
+    build_artifact,
+    plan_artifacts,
+)
+from benchmark.artifacts import ArtifactStore
+from benchmark.cost import one_torch_thread
+from benchmark.launchers.display import Display
+from benchmark.resolved import ResolvedRun
+
+Report = Callable[[str, str, str], None]
+"""Receives a build event: ("started", name, what) or ("built" | "failed", name, detail)."""
+
+
+def artifact_chains(missing: Sequence[PlannedArtifact]) -> list[list[PlannedArtifact]]:
+    """The missing artifacts grouped by dataset, in build order.
+
+    Args:
+        missing: the plan's missing artifacts (each dataset before the models trained on it).
+
+    Returns:
+        One list per dataset: the dataset if missing, then its missing skill models.
+    """
+    chains: dict[Path, list[PlannedArtifact]] = {}
+    for artifact in missing:
+        root = artifact.path if isinstance(artifact, PlannedDataset) else artifact.dataset.path
+        chains.setdefault(root, []).append(artifact)
+    return list(chains.values())
+
+
+def build_chain(
+    chain: Sequence[PlannedArtifact], store_root: str, users: Mapping[Path, int], report: Report
+) -> None:
+    """Build one chain's artifacts in order, reporting each; a skill model whose dataset failed
+    fails too.
+
+    Args:
+        chain: a dataset and the skill models on it (`artifact_chains`).
+        store_root: the artifact store's folder.
+        users: per artifact folder, how many cells need it (for the report).
+        report: receives each build's start and end.
+    """
+    store = ArtifactStore(store_root)
+    failed: set[Path] = set()
+    for artifact in chain:
+        name = f"{artifact.kind}/{artifact.hash}"
+        report("started", name, f"{artifact.what} (for {users[artifact.path]} cells)")
+        started = time.monotonic()
+        try:
+            if isinstance(artifact, PlannedSkillModel) and artifact.dataset.path in failed:
+                raise RuntimeError(
+                    f"its dataset {artifact.dataset.kind}/{artifact.dataset.hash} was not built"
+                )
+            with one_torch_thread():
+                build_artifact(artifact, store)
+        except Exception as error:
+            failed.add(artifact.path)
+            report("failed", name, f"{type(error).__name__}: {error}")
+        else:
+            report("built", name, f"in {time.monotonic() - started:.1f} s")
+
+
+def show_build(display: Display, event: str, name: str, detail: str) -> None:
+    """Pass a build event to the display."""
+    if event == "started":
+        display.build_started(name, detail)
+    else:
+        display.build_finished(name, event, detail)
+
+
+def build_artifacts(
+    cells: Sequence[ResolvedRun], store: ArtifactStore, display: Display, workers: int = 1
+) -> None:
+    """Build the missing artifacts the cells need, each once, before any cell starts.
+
+    Args:
+        cells: the cells the launch runs.
+        store: the artifact store.
+        display: shows each build's start and end.
+        workers: processes to build independent chains in (1: in this process).
+    """
+    plan = plan_artifacts(cells, store)
+    chains = artifact_chains(plan.missing())
+    users = {path: len(names) for path, names in plan.users.items()}
+    if workers <= 1 or len(chains) <= 1:
+        for chain in chains:
+            build_chain(chain, str(store.root), users, functools.partial(show_build, display))
+        return
+    _build_in_pool(chains, str(store.root), users, min(workers, len(chains)), display)
+
+
+_events: Any = None
+
+
+def _init_build_worker(events: Any) -> None:
+    global _events
+    _events = events
+
+
+def _build_chain_in_worker(
+    chain: Sequence[PlannedArtifact], store_root: str, users: Mapping[Path, int]
+) -> None:
+    build_chain(chain, store_root, users, lambda *event: _events.put(event))
+
+
+def _build_in_pool(
+    chains: Sequence[Sequence[PlannedArtifact]],
+    store_root: str,
+    users: Mapping[Path, int],
+    workers: int,
+    display: Display,
+) -> None:
+    context = multiprocessing.get_context("spawn")
+    events = context.Queue()
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=context, initializer=_init_build_worker, initargs=(events,)
+    ) as pool:
+        pending = {pool.submit(_build_chain_in_worker, c, store_root, users): c for c in chains}
+        while pending:
+            done, _ = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            _drain(events, display)
+            for future in done:
+                chain = pending.pop(future)
+                if future.exception() is not None:  # the worker was lost, not a build failing
+                    _drain(events, display)
+                    name = f"{chain[-1].kind}/{chain[-1].hash}"
+                    show_build(display, "failed", name, f"worker lost: {future.exception()}")
+    _drain(events, display)
+
+
+def _drain(events: Any, display: Display) -> None:
+    while True:
+        try:
+            event = events.get(timeout=0.05)
+        except queue.Empty:
+            return
+        show_build(display, *event)
