@@ -5,8 +5,9 @@
 # Perlin action noise on a table of one or two randomly placed cubes (40,000 episodes); the scene
 # has no bins, peg or insertion, so PickPlaceCan, NutAssemblySquare and PickPlace test transfer to
 # states the data has not seen (docs/long-horizon.md).
-# Cost: `python -m benchmark run suites/robosuite.yaml --dry-run --workers 2` (days on 2 cores;
-# use Ray).
+# Cost: `python -m benchmark run suites/robosuite.yaml --dry-run --workers 2`: ~19 days on an idle
+# 2-core machine (the slower one of docs/performance.md; the 40,000-episode dataset alone ~22 h of
+# one core): use Ray.
 name: robosuite
 description: DSR, ReSkill, SPiRL, the DSR ablations and SAC on robosuite's Lift, Stack, PickPlaceCan, NutAssemblySquare and PickPlace.
 tasks:
