@@ -79,7 +79,8 @@ def test_every_algorithm_on_metaworld_and_on_robosuite_then_the_report(write_sui
     for name, task, budget in runs:
         results = tmp_path / name
         path = write_suite(suite(name, task, budget), f"{name}.yaml")
-        stores = ["--results", str(results), "--artifacts", str(artifacts), "--workers", "1"]
+        # two workers: the seven cells (and the build phase's chains) use both cores of CI
+        stores = ["--results", str(results), "--artifacts", str(artifacts), "--workers", "2"]
         assert main(["run", str(path), *stores]) == 0
         rows = finished_rows(results)
         assert sorted(rows) == sorted(BUILT_IN)
