@@ -179,13 +179,14 @@ def plan_artifacts(cells: Sequence[ResolvedRun], store: ArtifactStore) -> Artifa
     )
 
 
-def build_artifact(artifact: PlannedArtifact, store: ArtifactStore) -> Path:
+def build_artifact(artifact: PlannedArtifact, store: ArtifactStore, collectors: int = 1) -> Path:
     """Build one planned artifact if it is missing (its dataset must be built first, for a skill
     model); the one builder of the launchers and of the runner's fallback.
 
     Args:
         artifact: the planned dataset or skill model.
         store: the artifact store it goes into.
+        collectors: processes a dataset's collection may use (its bytes do not depend on it).
 
     Returns:
         Its folder (verified against its manifest).
@@ -196,6 +197,7 @@ def build_artifact(artifact: PlannedArtifact, store: ArtifactStore) -> Path:
             store,
             artifact.episodes,
             artifact.seed,
+            workers=collectors,
             noise=artifact.noise,
             progress=False,
         )

@@ -940,11 +940,14 @@ class SuiteEstimate:
 
     def build_wall_seconds(self, idle: bool = False) -> float:
         """The missing builds, each dataset with the skill models on it as one chain, greedily
-        over the workers."""
+        over the workers; a lone chain's dataset is collected by all of them (as the launcher
+        does: `benchmark.launchers.builds`)."""
+        missing = [b for b in self.builds if not b.build.exists]
+        collectors = self.workers if len({b.build.dataset for b in missing}) == 1 else 1
         chains: dict[Path, float] = defaultdict(float)
-        for b in self.builds:
-            if not b.build.exists:
-                chains[b.build.dataset] += b.seconds or 0.0
+        for b in missing:
+            share = collectors if b.build.kind == "datasets" else 1
+            chains[b.build.dataset] += (b.seconds or 0.0) / share
         makespan = schedule_makespan(list(chains.values()), self.workers)
         return makespan / self.core_share(idle)
 

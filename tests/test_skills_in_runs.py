@@ -185,3 +185,15 @@ def test_two_workers_build_each_chain_once_into_the_same_bytes_as_one_worker(tmp
         for log in logs.values():
             assert log.count(f"built {dataset}") == log.count(f"built {model}") == 1
             assert log.index(f"built {dataset}") < log.index(f"building {model}")
+
+
+def test_a_lone_chains_dataset_collected_by_two_workers_has_the_same_bytes(tmp_path):
+    cells = expand(validate_suite({**suite(), "algorithms": {"dsr": TINY_HIERARCHICAL}}, "s.yaml"))
+    manifests = []
+    for workers in (1, 2):
+        root = tmp_path / f"workers-{workers}"
+        build_artifacts(cells, ArtifactStore(root), _LoggedDisplay(1, [], root), workers)
+        manifests.append(
+            {str(p.relative_to(root)): p.read_text() for p in sorted(root.rglob("manifest.json"))}
+        )
+    assert len(manifests[0]) == 2 and manifests[1] == manifests[0]

@@ -4,7 +4,8 @@ The missing artifacts (`benchmark.artifact_plan`) form chains: a dataset, then t
 trained on it (a chain whose dataset exists holds only models). Chains are independent, so with
 more than one worker they are built in parallel, one chain per worker process, as the cost model
 schedules them (`benchmark.cost.SuiteEstimate.build_wall_seconds`); within a chain they go in
-order. Every build runs on one torch thread, as the runs do (the thread count shapes the floats),
+order, and a lone chain's dataset is collected by all the workers. Every build runs on one torch
+thread, as the runs do (the thread count shapes the floats),
 so an artifact's bytes do not depend on the number of workers. A failed build is shown and the
 launch goes on: the cells needing it fail at their start, saying that it is missing.
 """
@@ -53,7 +54,11 @@ def artifact_chains(missing: Sequence[PlannedArtifact]) -> list[list[PlannedArti
 
 
 def build_chain(
-    chain: Sequence[PlannedArtifact], store_root: str, users: Mapping[Path, int], report: Report
+    chain: Sequence[PlannedArtifact],
+    store_root: str,
+    users: Mapping[Path, int],
+    report: Report,
+    collectors: int = 1,
 ) -> None:
     """Build one chain's artifacts in order, reporting each; a skill model whose dataset failed
     fails too.
@@ -63,6 +68,7 @@ def build_chain(
         store_root: the artifact store's folder.
         users: per artifact folder, how many cells need it (for the report).
         report: receives each build's start and end.
+        collectors: processes the chain's dataset collection may use.
     """
     store = ArtifactStore(store_root)
     failed: set[Path] = set()
@@ -76,7 +82,7 @@ def build_chain(
                     f"its dataset {artifact.dataset.kind}/{artifact.dataset.hash} was not built"
                 )
             with one_torch_thread():
-                build_artifact(artifact, store)
+                build_artifact(artifact, store, collectors)
         except Exception as error:
             failed.add(artifact.path)
             report("failed", name, f"{type(error).__name__}: {error}")
@@ -107,8 +113,9 @@ def build_artifacts(
     chains = artifact_chains(plan.missing())
     users = {path: len(names) for path, names in plan.users.items()}
     if workers <= 1 or len(chains) <= 1:
-        for chain in chains:
-            build_chain(chain, str(store.root), users, functools.partial(show_build, display))
+        show = functools.partial(show_build, display)
+        for chain in chains:  # at most one chain when there are workers to spare
+            build_chain(chain, str(store.root), users, show, max(1, workers))
         return
     _build_in_pool(chains, str(store.root), users, min(workers, len(chains)), display)
 
