@@ -19,6 +19,8 @@ from algorithms.registry import get_algorithm
 from algorithms.skills.config import resolve_skill_config
 from algorithms.skills.model import SkillModel
 from benchmark.context import RunContext
+from benchmark.datasets.families import DataFamily
+from benchmark.datasets.format import Demonstrations
 
 # ---- a small suite and its run folders ---------------------------------------------------
 
@@ -207,3 +209,14 @@ def hierarchical_suite(algorithms: list[str], tasks: list[str], budget: int, int
         "budget": budget,
         "eval": {"interval": interval, "episodes": 1},
     }
+
+
+def collected_twice(family: DataFamily, episodes: int, seed: int) -> Demonstrations:
+    """A family's noisy collection, after checking that a second one gives the same episodes."""
+    first = family.collect(episodes, seed, noise=True, workers=1, progress=False)
+    again = family.collect(episodes, seed, noise=True, workers=1, progress=False)
+    assert len(first.episodes) == len(again.episodes) > 0
+    for a, b in zip(first.episodes, again.episodes, strict=True):
+        np.testing.assert_array_equal(a.observations, b.observations)
+        np.testing.assert_array_equal(a.actions, b.actions)
+    return first

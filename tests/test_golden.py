@@ -40,7 +40,8 @@ from tests.synthetic_results import (
 )
 
 GOLDEN = Path(__file__).parent / "golden"
-UPDATE = os.environ.get("GOLDEN_UPDATE") in ("1", "platform")
+RECORDING = os.environ.get("GOLDEN_UPDATE")
+UPDATE = RECORDING in ("1", "platform")
 PLATFORM = GOLDEN / "platforms" / numerics_platform()
 PLATFORM_DEPENDENT = ("runs/", "skills/")
 """Golden files whose floats come from the CPU's kernels (the report's tables do not)."""
@@ -106,8 +107,8 @@ def curve(method: str, task: str, seed: int, steps: np.ndarray) -> np.ndarray:
 
 def golden_path(name: str) -> Path:
     """Where golden file `name` is for this machine: its platform's copy if there is one."""
-    recording = os.environ.get("GOLDEN_UPDATE") == "platform"
-    if name.startswith(PLATFORM_DEPENDENT) and (recording or (PLATFORM / name).is_file()):
+    to_platform = RECORDING == "platform" or (PLATFORM / name).is_file()
+    if name.startswith(PLATFORM_DEPENDENT) and to_platform:
         return PLATFORM / name
     return GOLDEN / name
 

@@ -10,6 +10,7 @@ from benchmark.datasets.families import get_data_family
 from benchmark.tasks import get_task
 from benchmark.tasks.metaworld_data import WEAK_EXPERTS, source_tasks
 from benchmark.tasks.metaworld_tasks import DOWNSTREAM_TASKS, expert_policy, make_metaworld_env
+from tests.helpers import collected_twice
 
 
 def test_skills_of_a_downstream_task_never_come_from_its_own_demonstrations():
@@ -22,12 +23,7 @@ def test_skills_of_a_downstream_task_never_come_from_its_own_demonstrations():
 
 def test_collection_is_seeded_per_episode_and_replays_from_its_reset_seed():
     family = get_data_family("metaworld")
-    first = family.collect(6, 3, noise=True, workers=1, progress=False)
-    again = family.collect(6, 3, noise=True, workers=1, progress=False)
-    assert len(first.episodes) == len(again.episodes) > 0
-    for a, b in zip(first.episodes, again.episodes, strict=True):
-        np.testing.assert_array_equal(a.observations, b.observations)
-        np.testing.assert_array_equal(a.actions, b.actions)
+    first = collected_twice(family, 6, 3)
     episode = first.episodes[0]
     assert family.replay_start is not None
     _, reset_seed, _ = family.replay_start(3, episode.index, episode.controller)

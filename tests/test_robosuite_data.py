@@ -10,21 +10,17 @@ from benchmark.datasets.families import get_data_family
 from benchmark.tasks.robosuite import data
 from benchmark.tasks.robosuite.controllers import object_position
 from benchmark.tasks.robosuite.tasks import OBS_DIM, TABLE_TOP
+from tests.helpers import collected_twice
 
 pytest.importorskip("robosuite")
 
 
 def test_collection_is_seeded_per_episode_and_replays_from_its_reset_seed():
     family = get_data_family("robosuite")
-    first = family.collect(3, 5, noise=True, workers=1, progress=False)
-    again = family.collect(3, 5, noise=True, workers=1, progress=False)
-    assert len(first.episodes) == len(again.episodes) > 0
-    for a, b in zip(first.episodes, again.episodes, strict=True):
-        np.testing.assert_array_equal(a.observations, b.observations)
-        np.testing.assert_array_equal(a.actions, b.actions)
-        assert a.observations.shape[1] == OBS_DIM and np.all(np.abs(a.actions) <= 1.0)
+    first = collected_twice(family, 3, 5)
     assert family.replay_start is not None
     for episode in first.episodes:
+        assert episode.observations.shape[1] == OBS_DIM and np.all(np.abs(episode.actions) <= 1.0)
         env, reset_seed, limit = family.replay_start(5, episode.index, episode.controller)
         obs, _ = env.reset(seed=reset_seed)
         np.testing.assert_allclose(obs, episode.observations[0], atol=1e-6)

@@ -68,6 +68,44 @@ def run_in_chunks(
     return results
 
 
+def record_until_success(
+    env: Any,
+    act: Callable[[np.ndarray], np.ndarray],
+    added: np.ndarray,
+    reset_seed: int,
+    index: int,
+    controller: int,
+) -> Episode:
+    """One demonstration: from `env.reset(seed=reset_seed)`, each step stores the observation
+    (float32) and the executed action `clip(act(obs) + added[t], -1, 1)`, until the env's first
+    `info["success"]` or `len(added)` steps.
+
+    Args:
+        env: a gymnasium env.
+        act: the scripted controller (observation to action).
+        added: the noise added to each step's action, one row per step the episode may last.
+        reset_seed: the env's reset seed.
+        index: the episode's index in its collection.
+        controller: the controller's index in the family's list.
+
+    Returns:
+        The episode, with whether it succeeded.
+    """
+    obs, _ = env.reset(seed=reset_seed)
+    observations = np.empty((len(added), *np.shape(obs)), dtype=np.float32)
+    actions = np.empty(added.shape, dtype=np.float32)
+    success, n = False, 0
+    for t in range(len(added)):
+        action = np.clip(act(obs) + added[t], -1.0, 1.0)
+        observations[t], actions[t] = obs, action
+        n = t + 1
+        obs, _, _, _, info = env.step(action.astype(np.float32))
+        if info["success"]:
+            success = True
+            break
+    return Episode(index, controller, success, observations[:n], actions[:n])
+
+
 def collection_counts(
     kept: Sequence[Episode], tried: int, controllers: Sequence[str]
 ) -> dict[str, Any]:

@@ -27,7 +27,12 @@ from typing import Any
 
 import numpy as np
 
-from benchmark.datasets.collection import collection_counts, episode_rng, run_in_chunks
+from benchmark.datasets.collection import (
+    collection_counts,
+    episode_rng,
+    record_until_success,
+    run_in_chunks,
+)
 from benchmark.datasets.families import DataFamily, register_data_family
 from benchmark.datasets.format import Demonstrations, Episode, describe_files
 from benchmark.tasks.metaworld_tasks import (
@@ -76,20 +81,10 @@ def run_episode(envs: dict[str, Any], seed: int, index: int, noise: bool) -> Epi
     added = reskill_noise.action_noise(rng, HORIZON) if noise else np.zeros((HORIZON, ACTION_DIM))
     if tasks[which] not in envs:
         envs[tasks[which]] = make_metaworld_env(tasks[which])
-    env, expert = envs[tasks[which]], expert_policy(tasks[which])
-    obs, _ = env.reset(seed=env_seed)
-    observations = np.empty((HORIZON, OBS_DIM), dtype=np.float32)
-    actions = np.empty((HORIZON, ACTION_DIM), dtype=np.float32)
-    success, n = False, 0
-    for t in range(HORIZON):
-        action = np.clip(expert.get_action(obs) + added[t], -1.0, 1.0)
-        observations[t], actions[t] = obs, action
-        n = t + 1
-        obs, _, _, _, info = env.step(action.astype(np.float32))
-        if info["success"]:
-            success = True
-            break
-    return Episode(index, which, success, observations[:n], actions[:n])
+    expert = expert_policy(tasks[which])
+    return record_until_success(
+        envs[tasks[which]], expert.get_action, added, env_seed, index, which
+    )
 
 
 @functools.cache

@@ -31,7 +31,12 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 
-from benchmark.datasets.collection import collection_counts, episode_rng, run_in_chunks
+from benchmark.datasets.collection import (
+    collection_counts,
+    episode_rng,
+    record_until_success,
+    run_in_chunks,
+)
 from benchmark.datasets.families import DataFamily, register_data_family
 from benchmark.datasets.format import Demonstrations, Episode, describe_files
 from benchmark.tasks.reskill import controllers as reskill_noise
@@ -175,19 +180,7 @@ def run_episode(seed: int, index: int, noise: bool) -> Episode:
     if noise:
         added[:, :3] = reskill_noise.action_noise(rng, MAX_STEPS)[:, :3]
     env = _goal_env(controller, task)
-    obs, _ = env.reset(seed=env_seed)
-    observations = np.empty((MAX_STEPS, OBS_DIM), dtype=np.float32)
-    actions = np.empty((MAX_STEPS, ACTION_DIM), dtype=np.float32)
-    success, n = False, 0
-    for t in range(MAX_STEPS):
-        action = np.clip(env.act(obs) + added[t], -1.0, 1.0)
-        observations[t], actions[t] = obs, action
-        n = t + 1
-        obs, _, _, _, info = env.step(action.astype(np.float32))
-        if info["success"]:
-            success = True
-            break
-    return Episode(index, controller, success, observations[:n], actions[:n])
+    return record_until_success(env, env.act, added, env_seed, index, controller)
 
 
 def replay_start(seed: int, index: int, controller: int) -> tuple[Any, int, int]:
