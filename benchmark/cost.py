@@ -336,7 +336,7 @@ def env_alone_rate(env: Any, steps: int, seed: int) -> float:
 
     Args:
         env: a fresh gymnasium env with a Box action space.
-        steps: how many steps to time.
+        steps: how many steps to time (after one untimed first step).
         seed: seeds the reset and the actions.
 
     Returns:
@@ -346,10 +346,13 @@ def env_alone_rate(env: Any, steps: int, seed: int) -> float:
 
     rng = np.random.default_rng(seed)
     low, high = env.action_space.low, env.action_space.high
-    actions = rng.uniform(low, high, (steps, *env.action_space.shape)).astype(np.float32)
+    actions = rng.uniform(low, high, (steps + 1, *env.action_space.shape)).astype(np.float32)
     env.reset(seed=seed)
+    # One untimed step first: a simulator's one-off work on its first step (robosuite compiles
+    # its controller with numba there, ~10 s in a fresh install) is not its step rate.
+    env.step(actions[0])
     start = time.process_time()
-    for action in actions:
+    for action in actions[1:]:
         _, _, terminated, truncated, _ = env.step(action)
         if terminated or truncated:
             env.reset()
@@ -368,6 +371,7 @@ def probe_dataset(family: str) -> DatasetRate:
     from benchmark.datasets.families import get_data_family
 
     collect = get_data_family(family).collect
+    collect(1, 1, noise=True, workers=1, progress=False)  # untimed: first-call compilation
     start = time.process_time()
     kept = collect(DATASET_PROBE_EPISODES, 0, noise=True, workers=1, progress=False).episodes
     elapsed = time.process_time() - start

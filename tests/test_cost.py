@@ -234,3 +234,33 @@ def test_variants_past_the_probe_budget_borrow_their_first_configs_rates(tmp_pat
         "small_batch": "rates of the first config (probe budget spent)",
     }
     assert all(c.seconds for c in estimate.cells)
+
+
+class _SlowFirstStepEnv:
+    """An env whose first step burns 0.3 s of CPU (as robosuite's numba compile) and whose
+    other steps cost nothing."""
+
+    def __init__(self) -> None:
+        import gymnasium as gym
+        import numpy as np
+
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
+        self.stepped = False
+
+    def reset(self, seed: int | None = None) -> tuple[Any, dict[str, Any]]:
+        return 0, {}
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        if not self.stepped:
+            self.stepped = True
+            deadline = time.process_time() + 0.3
+            while time.process_time() < deadline:
+                pass
+        return 0, 0.0, False, False, {}
+
+
+def test_env_rate_leaves_out_a_simulators_first_step_compilation():
+    from benchmark.cost import env_alone_rate
+
+    # Timed with the first step, 300 steps would take >= 0.3 s: <= 1,000 steps/s.
+    assert env_alone_rate(_SlowFirstStepEnv(), 300, seed=0) > 10_000
