@@ -1347,18 +1347,24 @@ def describe(estimate: SuiteEstimate, results: Path | None = None) -> str:
     Returns:
         Text (lines).
     """
-    lines: list[str] = []
-    total, todo = len(estimate.cells), estimate.todo
-    where = f" in {results}" if results is not None else ""
-    if not todo:
-        return f"nothing is left to do: all {total} cells are done{where}"
+    if not estimate.todo:
+        where = f" in {results}" if results is not None else ""
+        return f"nothing is left to do: all {len(estimate.cells)} cells are done{where}"
+    sections = (
+        _algorithm_lines(estimate),
+        _rate_lines(estimate),
+        _artifact_lines(estimate),
+        _total_lines(estimate),
+    )
+    return "\n\n".join("\n".join(section) for section in sections)
 
+
+def _algorithm_lines(estimate: SuiteEstimate) -> list[str]:
+    """Per algorithm: cells, done, env steps and CPU time left."""
     by_algorithm: dict[str, list[CellEstimate]] = defaultdict(list)
     for c in estimate.cells:
         by_algorithm[c.cell.algorithm].append(c)
-    lines.append(
-        f"{'algorithm':<26} {'cells':>5} {'done':>5} {'env steps left':>15} {'CPU time':>10}"
-    )
+    lines = [f"{'algorithm':<26} {'cells':>5} {'done':>5} {'env steps left':>15} {'CPU time':>10}"]
     for algorithm, group in by_algorithm.items():
         left = [c for c in group if not c.done]
         steps = sum(c.cell.budget - c.resume_step for c in left)
@@ -1369,11 +1375,14 @@ def describe(estimate: SuiteEstimate, results: Path | None = None) -> str:
         lines.append(
             f"{algorithm:<26} {len(group):>5} {len(group) - len(left):>5} {steps:>15,} {shown:>10}"
         )
+    return lines
 
-    lines.append("")
-    lines.append("training rates, env steps/s on one core (steady / warm-up; env alone):")
+
+def _rate_lines(estimate: SuiteEstimate) -> list[str]:
+    """Per (algorithm, task) left to run: its rates and where they came from."""
+    lines = ["training rates, env steps/s on one core (steady / warm-up; env alone):"]
     seen: dict[tuple[str, str], list[CellEstimate]] = defaultdict(list)
-    for c in todo:
+    for c in estimate.todo:
         seen[(c.cell.algorithm, c.cell.task)].append(c)
     for (algorithm, task), group in seen.items():
         sources = sorted({c.source for c in group})
@@ -1389,40 +1398,43 @@ def describe(estimate: SuiteEstimate, results: Path | None = None) -> str:
             mean = sum(per_cell) / len(per_cell) if per_cell else None
             text = f"{'':>7}   (~{format_duration(mean)} per cell)"
         lines.append(f"  {algorithm:<24} {task:<26} {text}  [{', '.join(sources)}]")
+    return lines
 
-    lines.append("")
-    missing = [b for b in estimate.builds if not b.build.exists]
-    reused = [b for b in estimate.builds if b.build.exists]
-    if estimate.builds:
-        lines.append(f"artifacts: {len(missing)} to build, {len(reused)} to reuse")
-        for b in estimate.builds:
-            action = "reuse" if b.build.exists else "build"
-            cost = "" if b.build.exists else f"  ~{format_duration(b.seconds)}"
-            lines.append(
-                f"  {action} {b.build.kind}/{b.build.hash}  {b.build.what} "
-                f"(for {b.build.cells} cells){cost}"
-            )
-    else:
-        lines.append("artifacts: none needed")
 
-    lines.append("")
-    done = total - len(todo)
+def _artifact_lines(estimate: SuiteEstimate) -> list[str]:
+    """The artifacts the suite needs: each built (with its time) or reused."""
+    if not estimate.builds:
+        return ["artifacts: none needed"]
+    missing = sum(1 for b in estimate.builds if not b.build.exists)
+    lines = [f"artifacts: {missing} to build, {len(estimate.builds) - missing} to reuse"]
+    for b in estimate.builds:
+        action = "reuse" if b.build.exists else "build"
+        cost = "" if b.build.exists else f"  ~{format_duration(b.seconds)}"
+        lines.append(
+            f"  {action} {b.build.kind}/{b.build.hash}  {b.build.what} "
+            f"(for {b.build.cells} cells){cost}"
+        )
+    return lines
+
+
+def _total_lines(estimate: SuiteEstimate) -> list[str]:
+    """Cells left, the wall time at the present load and idle, the probes, any warnings."""
+    todo = estimate.todo
+    done = len(estimate.cells) - len(todo)
     resumed = sum(1 for c in todo if c.resume_step)
-    lines.append(
-        f"cells: {done} of {total} already done, {len(todo)} to run"
-        + (f" ({resumed} resume from a checkpoint)" if resumed else "")
-    )
     cpu = sum(c.seconds or 0.0 for c in todo)
     unknown = sum(1 for c in todo if c.seconds is None)
-    lines.append(
+    lines = [
+        f"cells: {done} of {len(estimate.cells)} already done, {len(todo)} to run"
+        + (f" ({resumed} resume from a checkpoint)" if resumed else ""),
         f"estimated wall time with --workers {estimate.workers}: "
         f"~{format_duration(estimate.wall_seconds())} at the present load (each worker "
         f"gets {estimate.present_share:.0%} of a core of {estimate.cores}; "
         f"~{format_duration(estimate.wall_seconds(idle=True))} on an idle machine): builds "
         f"{format_duration(estimate.build_wall_seconds())}, then {len(todo)} cells of "
         f"{format_duration(cpu)} CPU in all"
-        + (f"; {unknown} cells without an estimate" if unknown else "")
-    )
+        + (f"; {unknown} cells without an estimate" if unknown else ""),
+    ]
     if estimate.probes_run:
         lines.append(
             f"probes: {estimate.probes_run} run now in {format_duration(estimate.probe_seconds)}"
@@ -1431,7 +1443,7 @@ def describe(estimate: SuiteEstimate, results: Path | None = None) -> str:
     else:
         lines.append("probes: none needed (cached rates and finished runs)")
     lines.extend(f"warning: {p}" for p in estimate.problems)
-    return "\n".join(lines)
+    return lines
 
 
 # ---- the live display's model --------------------------------------------------------------
