@@ -221,32 +221,40 @@ def _load_cell(results: Path, entry: SuiteCell) -> CellRecord:
         cell.reason = "no run folder"
         return cell
     problems = _read_run_files(run, cell)
-    if run.done.exists():
-        cell.status = "done"
-        if not len(cell.steps):
-            cell.status = "unfinished"
-            problems.append("done.json but no evaluation rows")
-    elif run.failed.exists():
-        cell.status = "failed"
-        try:
-            failure = json.loads(run.failed.read_text())
-            step = failure.get("step")
-            cell.reason = str(failure.get("reason", "no reason recorded"))
-            if step is not None:
-                cell.reason += f" (at step {step})"
-        except (OSError, ValueError):
-            cell.reason = "failed.json unreadable"
-    else:
-        cell.status = "unfinished"
-        last = cell.last_step
-        cell.reason = "no done.json"
-        if last is not None:
-            cell.reason += f"; last evaluation at step {last}"
+    cell.status, cell.reason = _run_status(run, cell)
     if problems:
         cell.reason = "; ".join([cell.reason, *problems]) if cell.reason else "; ".join(problems)
         if cell.status == "done":
             cell.status = "unfinished"
     return cell
+
+
+def _run_status(run: RunFolder, cell: CellRecord) -> tuple[str, str]:
+    """Where a run stands by its marker files (done.json, failed.json, neither), and why.
+
+    Args:
+        run: the cell's run folder (it exists).
+        cell: the cell's record, its evaluation rows read.
+
+    Returns:
+        The status ("done", "failed" or "unfinished") and its reason ("" when done).
+    """
+    if run.done.exists():
+        if not len(cell.steps):
+            return "unfinished", "done.json but no evaluation rows"
+        return "done", ""
+    if run.failed.exists():
+        try:
+            failure = json.loads(run.failed.read_text())
+        except (OSError, ValueError):
+            return "failed", "failed.json unreadable"
+        step = failure.get("step")
+        reason = str(failure.get("reason", "no reason recorded"))
+        return "failed", reason + (f" (at step {step})" if step is not None else "")
+    last = cell.last_step
+    return "unfinished", "no done.json" + (
+        f"; last evaluation at step {last}" if last is not None else ""
+    )
 
 
 def _read_run_files(run: RunFolder, cell: CellRecord) -> list[str]:
