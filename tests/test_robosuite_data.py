@@ -24,11 +24,11 @@ def test_collection_is_seeded_per_episode_and_replays_from_its_reset_seed():
         env, reset_seed, limit = family.replay_start(5, episode.index, episode.controller)
         obs, _ = env.reset(seed=reset_seed)
         np.testing.assert_allclose(obs, episode.observations[0], atol=1e-6)
-        assert limit == data.MAX_STEPS
+        assert limit == data.SCENES[data.scene_of(episode.controller)].max_steps
 
 
 def test_the_scene_places_its_cubes_across_a_wider_square_than_the_tasks():
-    env = data.RobosuiteEnv("Stack", ("cubeA", "cubeB"), 10, placement=data.SCENE_PLACEMENT)
+    env = data.RobosuiteEnv("Stack", ("cubeA", "cubeB"), 10, placement=data.CUBE_PLACEMENT)
     offsets = []
     for seed in range(12):
         obs, _ = env.reset(seed=seed)
@@ -45,3 +45,13 @@ def test_noiseless_controllers_reach_their_goals_in_at_least_nine_of_ten_episode
     solved = sum(counts["successes"] for counts in by_controller.values())
     assert solved >= 9, by_controller
     assert len({ep.controller for ep in demos.episodes}) >= 3, "seed 1000 mixes the controllers"
+
+
+def test_noiseless_insertion_puts_the_nut_on_its_peg_in_at_least_six_of_eight_episodes():
+    """(The first 26 insertions of seed 1000: 22 succeed; the rest jam halfway down the peg.)"""
+    insert = data.CONTROLLERS.index("nut-peg/insert")
+    indices = [i for i in range(200) if data._episode_draws(1000, i)[1] == insert][:8]
+    episodes = [data.run_episode(1000, i, noise=False) for i in indices]
+    assert sum(episode.success for episode in episodes) >= 6, [len(e.actions) for e in episodes]
+    first = episodes[0].observations[0]
+    assert not object_position(first, 1).any(), "the nut scene has one object: slot 1 stays empty"

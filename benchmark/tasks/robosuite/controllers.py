@@ -1,13 +1,15 @@
 """Scripted controllers for robosuite: pick and lift (Lift), carry and release at a point (Stack's
-pick-and-place, and the "robosuite" data family's place and stack).
+pick-and-place, and the "robosuite" data family's place and stack), and insertion (the square nut
+onto its peg: NutAssemblySquare).
 
 Each controller is a function of the current observation vector (and its target) only (see
 `benchmark.tasks.robosuite.tasks` for its layout), as ReSkill's block controllers are: it works
 out the phase (reach above, descend, grasp, lift, carry, lower, release) from where the gripper,
 its fingers and the objects are, so that action noise which knocks an episode back a phase is
 recovered from without hidden state. It returns robosuite's 7-d OSC_POSE action (position deltas
-in units of the controller's 5 cm per step, no rotation, gripper −1 open / +1 closed) and whether
-the task is done by the controller's own measure.
+in units of the controller's 5 cm per step, a rotation about the vertical only where a grasp
+needs one, gripper −1 open / +1 closed) and whether the task is done by the controller's own
+measure.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import numpy as np
 from benchmark.tasks.robosuite.tasks import PROPRIO_DIM, SLOT_DIM, TABLE_TOP
 
 EEF_POS = slice(21, 24)
+EEF_QUAT = slice(24, 28)
 FINGERS = slice(28, 30)
 TABLE_HEIGHT = TABLE_TOP[2]
 
@@ -38,6 +41,28 @@ LIFT_TO = 0.15
 """Height above the table the object is lifted to (m)."""
 STACK_CLEARANCE = 0.05
 """Cube A's centre above cube B's at release (m): their half-sizes 0.02 and 0.025, plus 5 mm."""
+
+NUT_HANDLE = 0.054
+"""The square nut's handle centre along the nut's own x axis from its centre (m; robosuite's
+square-nut.xml); the fingers close across the handle, along the nut's y."""
+NUT_HELD_GAP = 0.04
+"""Finger opening (m) below which the fingers hold the nut's 3.2 cm handle."""
+SQUARE_PEG_XY = np.array([0.23, 0.1])
+"""The square peg's position on the table (robosuite's PegsArena `peg1`, fixed)."""
+PEG_TOP = 0.95
+"""Height of the pegs' tops (m): centre 0.85, half-height 0.1."""
+PEGS_TABLE_HEIGHT = 0.82
+"""The table top's height in the pegs' scene (robosuite's NutAssembly `table_offset`)."""
+RELEASE_DEPTH = 0.04
+"""The nut is let go once its centre is this far below the peg's top (m)."""
+PEG_ALIGNED_XY = 0.006
+"""The nut's centre over the peg's within this (m) before it is lowered."""
+PEG_LOWER_XY = 0.012
+"""While it is lowered, within this (m), or it goes back up."""
+YAW_ALIGNED = 0.1
+"""Gripper within this yaw (rad) of the handle's before it descends to grasp."""
+ROTATION_GAIN = 1.0
+"""Rotation action per radian of yaw error (an OSC_POSE unit turns 0.5 rad: half the error)."""
 
 Controller = Callable[[np.ndarray], tuple[np.ndarray, bool]]
 
@@ -69,9 +94,11 @@ class Scene:
         return self.gap < HELD_GAP and self.near_cube()
 
 
-def _move(eef: np.ndarray, target: np.ndarray, gripper: float) -> np.ndarray:
+def _move(eef: np.ndarray, target: np.ndarray, gripper: float, yaw: float = 0.0) -> np.ndarray:
+    """Towards `target` (m), turning the hand by `yaw` (rad, about the vertical)."""
     action = np.zeros(7)
     action[:3] = np.clip(GAIN * (target - eef), -1.0, 1.0)
+    action[5] = np.clip(ROTATION_GAIN * yaw, -1.0, 1.0)
     action[6] = gripper
     return action
 
@@ -129,5 +156,54 @@ def stack(obs: np.ndarray, slot: int = 0, onto: int = 1) -> tuple[np.ndarray, bo
     return carry_to(obs, slot, release_at)
 
 
-CONTROLLERS: dict[str, Controller] = {"Lift": lift, "Stack": stack}
+def yaw_of(quat: np.ndarray) -> float:
+    """The heading (rad) of a frame's x axis in the horizontal plane, from its xyzw quaternion."""
+    x, y, z, w = quat
+    return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+def _wrap(angle: float, period: float) -> float:
+    """`angle` shifted by whole periods into [-period / 2, period / 2)."""
+    return (angle + period / 2) % period - period / 2
+
+
+def insert(
+    obs: np.ndarray, slot: int = 0, peg_xy: np.ndarray = SQUARE_PEG_XY
+) -> tuple[np.ndarray, bool]:
+    """Grasp the square nut in `slot` by its handle (turning the hand to the handle's heading),
+    lift it over the peg's top, turn it square to the peg, lower it around the peg and let it
+    drop; done once it rests low around the peg and the hand has let go."""
+    start = PROPRIO_DIM + slot * SLOT_DIM
+    nut, nut_yaw = obs[start : start + 3], yaw_of(obs[start + 3 : start + 7])
+    handle = nut + NUT_HANDLE * np.array([np.cos(nut_yaw), np.sin(nut_yaw), 0.0])
+    eef, fingers = obs[EEF_POS], obs[FINGERS]
+    offset = handle - eef
+    at_handle = np.linalg.norm(offset[:2]) < 2 * ALIGNED_XY and abs(offset[2]) < 0.03
+    holding = fingers[0] - fingers[1] < NUT_HELD_GAP and at_handle
+    from_peg = np.linalg.norm(nut[:2] - peg_xy)
+    if not holding:
+        if from_peg < 0.02 and nut[2] < PEGS_TABLE_HEIGHT + 0.05:  # on the peg: back off
+            return _move(eef, eef + np.array([0.0, 0.0, 0.05]), OPEN), True
+        turn = _wrap(nut_yaw - yaw_of(obs[EEF_QUAT]), np.pi)  # the fingers' axis is symmetric
+        if np.linalg.norm(offset[:2]) > ALIGNED_XY or abs(turn) > YAW_ALIGNED:
+            height = max(eef[2], handle[2] + HOVER / 2)
+            return _move(eef, np.array([*handle[:2], height]), OPEN, turn), False
+        if eef[2] - handle[2] > 0.01:
+            return _move(eef, handle, OPEN, turn), False
+        return _move(eef, handle, CLOSE, turn), False
+    square = _wrap(-nut_yaw, np.pi / 2)  # the nut's hole fits the peg every quarter turn
+    if from_peg < 0.02 and nut[2] < PEG_TOP - RELEASE_DEPTH:  # around the peg: let it drop
+        return _move(eef, eef, OPEN), False
+    carry_height = PEG_TOP + 0.08  # the hand's: the nut hangs tilted, up to 3 cm below it
+    to_peg = -(nut[:2] - peg_xy)  # moves the nut, not the gripper, over the peg
+    raised = eef[2] > carry_height - 0.01
+    if from_peg > PEG_LOWER_XY or (raised and from_peg > PEG_ALIGNED_XY):
+        if not raised:  # up first, then across
+            return _move(eef, np.array([*eef[:2], carry_height + 0.01]), CLOSE, square), False
+        return _move(eef, np.array([*(eef[:2] + to_peg), carry_height]), CLOSE, square), False
+    lower_to = np.array([*(eef[:2] + to_peg), eef[2] - 0.05])  # still centring on the way down
+    return _move(eef, lower_to, CLOSE, square), False
+
+
+CONTROLLERS: dict[str, Controller] = {"Lift": lift, "Stack": stack, "NutAssemblySquare": insert}
 """The scripted controller of each robosuite task that has one."""

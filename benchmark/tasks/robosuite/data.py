@@ -2,31 +2,34 @@
 
 The scene is robosuite's own table with the Panda (OSC_POSE at 20 Hz, as the tasks), holding one
 cube (robosuite's Lift scene) or two (Stack's red and green cubes), placed anywhere in a 24 cm
-square at a random yaw at every reset (`SCENE_PLACEMENT`; the tasks place them within ±3 cm and
-±8 cm). Observations have the tasks' layout (`benchmark.tasks.robosuite.tasks`: proprioception,
-then four object slots), so one skill model serves every robosuite task.
+square at a random yaw at every reset (`CUBE_PLACEMENT`; the tasks place them within ±3 cm and
+±8 cm), or the square nut beside its peg (NutAssembly's table and pegs; `NUT_PLACEMENT`, a
+20 x 50 cm area where the task's is 0.5 x 11.5 cm). Observations have the tasks' layout
+(`benchmark.tasks.robosuite.tasks`: proprioception, then four object slots), so one skill model
+serves every robosuite task.
 
 Per episode `i` of a dataset with seed `s`, the generator `episode_rng(s, i)` draws, in order
 (`_episode_draws`): the controller (uniformly from `CONTROLLERS`, each a primitive in one scene),
-which cube it handles, the primitive's target (a lift height; a place point at a distance and
+which object it handles, the primitive's target (a lift height; a place point at a distance and
 direction from where the cube starts), the env's reset seed, and then ReSkill's Perlin noise on
 xyz (none on rotation or the gripper; an OSC_POSE unit is 5 cm, as a Fetch one, so the noise moves
 the hand as far as in ReSkill's data). Each step stores the observation (float32) and the action
 the env executed (controller + noise, clipped to [-1, 1]); the episode stops at the first step its
-goal is reached (`SceneGoalEnv`'s `info["success"]`) or after `MAX_STEPS`; episodes of 11 steps
+goal is reached (`SceneGoalEnv`'s `info["success"]`; an insertion's is robosuite's own
+`_check_success`) or after its scene's `max_steps`; episodes of 11 steps
 or fewer are dropped (sub-sequence length 10). Same arguments, byte-identical files, whatever the
 number of workers.
 
-Not covered: the downstream PickPlace and NutAssembly scenes' bins and peg, cylinders and other
-shapes, and an insertion primitive; skills learned here carry reach, grasp, lift, carry and place
-motions over to them, in states the data has not seen.
+Not covered: the downstream PickPlace scenes' bins, cylinders and other shapes; skills learned
+here carry reach, grasp, lift, carry and place motions over to them, in states the data has not
+seen.
 """
 
 from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from typing import Any, SupportsFloat
+from typing import Any, NamedTuple, SupportsFloat
 
 import gymnasium as gym
 import numpy as np
@@ -49,23 +52,48 @@ from benchmark.tasks.robosuite.tasks import (
     RobosuiteEnv,
 )
 
-COLLECTOR_VERSION = "1"
+COLLECTOR_VERSION = "2"
+"""2: the nut-and-peg scene and its insertion (version 1: the cube scenes only)."""
 DEFAULT_EPISODES = 40_000
 """As ReSkill's block data (and the skill presets' `dataset_episodes`); no paper fixes a number
 for this setting."""
 SUBSEQ_LEN = 10
 ACTION_DIM = 7
-MAX_STEPS = 150
-"""Steps an episode may last (7.5 s at 20 Hz; the noiseless controllers need 40-120)."""
-SCENE_PLACEMENT = Placement(x_range=(-0.12, 0.12), y_range=(-0.12, 0.12))
-SCENES = {"one-cube": ("Lift", ("cube",)), "two-cubes": ("Stack", ("cubeA", "cubeB"))}
-"""Each scene: the robosuite env whose table and objects it uses, and the objects, in slot order."""
+CUBE_MAX_STEPS = 150
+"""Steps a cube episode may last (7.5 s at 20 Hz; the noiseless controllers need 40-120)."""
+INSERT_MAX_STEPS = 250
+"""Steps an insertion may last (the noiseless controller needs 110-200)."""
+CUBE_PLACEMENT = Placement(x_range=(-0.12, 0.12), y_range=(-0.12, 0.12))
+NUT_PLACEMENT = Placement(x_range=(-0.2, 0.0), y_range=(-0.25, 0.25), table_top=(0.0, 0.0, 0.82))
+"""Clear of the pegs (x 0.23); wide enough for both nuts, as robosuite places the round one too
+(and then takes it off the table)."""
+
+
+class SceneSetup(NamedTuple):
+    """A data-collection scene."""
+
+    env_name: str
+    """The robosuite env whose table, fixtures and objects it uses."""
+    objects: tuple[str, ...]
+    """The objects, in slot order."""
+    placement: Placement
+    """Where they go at a reset."""
+    max_steps: int
+    """Steps an episode in it may last."""
+
+
+SCENES = {
+    "one-cube": SceneSetup("Lift", ("cube",), CUBE_PLACEMENT, CUBE_MAX_STEPS),
+    "two-cubes": SceneSetup("Stack", ("cubeA", "cubeB"), CUBE_PLACEMENT, CUBE_MAX_STEPS),
+    "nut-peg": SceneSetup("NutAssemblySquare", ("SquareNut",), NUT_PLACEMENT, INSERT_MAX_STEPS),
+}
 CONTROLLERS = (
     "one-cube/lift",
     "one-cube/place",
     "two-cubes/lift",
     "two-cubes/place",
     "two-cubes/stack",
+    "nut-peg/insert",
 )
 """Scene and primitive of each controller, in the order `episode_info.npy` counts them."""
 LIFT_HEIGHTS = (0.06, 0.2)
@@ -86,9 +114,9 @@ class EpisodeTask:
     """What one episode's controller does in its scene."""
 
     primitive: str
-    """"lift", "place" or "stack"."""
+    """"lift", "place", "stack" or "insert"."""
     slot: int
-    """The cube it handles (its observation slot)."""
+    """The object it handles (its observation slot)."""
     height: float
     """lift: the cube's target height above the table (m)."""
     direction: float
@@ -103,7 +131,7 @@ def _episode_draws(seed: int, index: int) -> tuple[np.random.Generator, int, Epi
     rng = episode_rng(seed, index)
     controller = int(rng.integers(len(CONTROLLERS)))
     scene, primitive = CONTROLLERS[controller].split("/")
-    slot = int(rng.integers(len(SCENES[scene][1])))
+    slot = int(rng.integers(len(SCENES[scene].objects)))
     task = EpisodeTask(
         primitive=primitive,
         slot=slot,
@@ -116,8 +144,8 @@ def _episode_draws(seed: int, index: int) -> tuple[np.random.Generator, int, Epi
 
 class SceneGoalEnv(gym.Wrapper[Any, Any, Any, Any]):
     """A scene env with one episode's goal: `info["success"]` says whether `task` is done (the
-    cube lifted to its height, or resting at its target with the fingers open), and `act` is the
-    scripted controller's action for it."""
+    cube lifted to its height, or resting at its target with the fingers open; the nut on its peg
+    by robosuite's own check), and `act` is the scripted controller's action for it."""
 
     def __init__(self, env: RobosuiteEnv, task: EpisodeTask) -> None:
         super().__init__(env)
@@ -134,7 +162,7 @@ class SceneGoalEnv(gym.Wrapper[Any, Any, Any, Any]):
             xy = start[:2] - way
         xy = np.clip(xy, -PLACE_REACH, PLACE_REACH)
         self.place_at = np.array([*xy, controllers.TABLE_HEIGHT + RELEASE_HEIGHT])
-        return obs, {**info, "success": float(self.achieved(obs))}
+        return obs, {**info, "success": float(self.achieved(obs, info["success"]))}
 
     def release_point(self, obs: np.ndarray) -> np.ndarray:
         """Where a place or stack lets the cube go (a stack's follows the other cube)."""
@@ -147,9 +175,14 @@ class SceneGoalEnv(gym.Wrapper[Any, Any, Any, Any]):
         """The scripted controller's action for this episode's task."""
         if self.task.primitive == "lift":
             return controllers.lift(obs, self.task.slot, self.task.height)[0]
+        if self.task.primitive == "insert":
+            return controllers.insert(obs, self.task.slot)[0]
         return controllers.carry_to(obs, self.task.slot, self.release_point(obs))[0]
 
-    def achieved(self, obs: np.ndarray) -> bool:
+    def achieved(self, obs: np.ndarray, env_success: float) -> bool:
+        """Whether the task is done in `obs` (an insertion: robosuite's `env_success`)."""
+        if self.task.primitive == "insert":
+            return bool(env_success)
         cube = controllers.object_position(obs, self.task.slot)
         if self.task.primitive == "lift":
             return bool(cube[2] > controllers.TABLE_HEIGHT + self.task.height - 0.02)
@@ -159,26 +192,32 @@ class SceneGoalEnv(gym.Wrapper[Any, Any, Any, Any]):
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         obs, reward, terminated, truncated, info = self.env.step(action)
-        return obs, reward, terminated, truncated, {**info, "success": float(self.achieved(obs))}
+        success = float(self.achieved(obs, info["success"]))
+        return obs, reward, terminated, truncated, {**info, "success": success}
 
 
 @functools.cache
 def _scene_env(scene: str) -> RobosuiteEnv:
     """One env per scene and process."""
-    env_name, objects = SCENES[scene]
-    return RobosuiteEnv(env_name, objects, MAX_STEPS, placement=SCENE_PLACEMENT)
+    setup = SCENES[scene]
+    return RobosuiteEnv(setup.env_name, setup.objects, setup.max_steps, placement=setup.placement)
+
+
+def scene_of(controller: int) -> str:
+    return CONTROLLERS[controller].split("/")[0]
 
 
 def _goal_env(controller: int, task: EpisodeTask) -> SceneGoalEnv:
-    return SceneGoalEnv(_scene_env(CONTROLLERS[controller].split("/")[0]), task)
+    return SceneGoalEnv(_scene_env(scene_of(controller)), task)
 
 
 def run_episode(seed: int, index: int, noise: bool) -> Episode:
     """One scripted episode (see the module docstring)."""
     rng, controller, task, env_seed = _episode_draws(seed, index)
-    added = np.zeros((MAX_STEPS, ACTION_DIM))
+    max_steps = SCENES[scene_of(controller)].max_steps
+    added = np.zeros((max_steps, ACTION_DIM))
     if noise:
-        added[:, :3] = reskill_noise.action_noise(rng, MAX_STEPS)[:, :3]
+        added[:, :3] = reskill_noise.action_noise(rng, max_steps)[:, :3]
     env = _goal_env(controller, task)
     return record_until_success(env, env.act, added, env_seed, index, controller)
 
@@ -188,7 +227,7 @@ def replay_start(seed: int, index: int, controller: int) -> tuple[Any, int, int]
     _, drawn, task, env_seed = _episode_draws(seed, index)
     if drawn != controller:
         raise ValueError(f"episode {index} of seed {seed} is controller {drawn}, not {controller}")
-    return _goal_env(controller, task), env_seed, MAX_STEPS
+    return _goal_env(controller, task), env_seed, SCENES[scene_of(controller)].max_steps
 
 
 def _run_chunk(args: tuple[int, list[int], bool]) -> list[Episode]:
@@ -207,7 +246,7 @@ def dataset_key(episodes: int, seed: int, noise: bool = True) -> dict[str, Any]:
         "episodes": int(episodes),
         "seed": int(seed),
         "noise": reskill_noise.noise_key(noise),
-        "max_steps": MAX_STEPS,
+        "max_steps": {name: setup.max_steps for name, setup in SCENES.items()},
         "drop_episodes_up_to_steps": SUBSEQ_LEN + 1,
     }
 
@@ -244,8 +283,8 @@ register_data_family(
         default_episodes_note="as ReSkill's block data",
         source="robosuite",
         collector=(
-            "scripted lift, place and stack on a table with one or two randomly placed cubes, "
-            "with ReSkill's Perlin action noise"
+            "scripted lift, place, stack and insertion on a table with randomly placed cubes or "
+            "a nut, with ReSkill's Perlin action noise"
         ),
         replay_start=replay_start,
     )

@@ -146,6 +146,10 @@ def _quiet_robosuite_import() -> Any:
     return robosuite
 
 
+TABLE_TOP = (0.0, 0.0, 0.8)
+"""The centre of the table's top in Lift's and Stack's scenes (robosuite's `table_offset`)."""
+
+
 @dataclass(frozen=True)
 class Placement:
     """A uniform placement of a scene's objects on the table at every reset, each at a random
@@ -155,10 +159,9 @@ class Placement:
     """Range of the objects' x about the table's centre (m)."""
     y_range: tuple[float, float]
     """Range of the objects' y about the table's centre (m)."""
-
-
-TABLE_TOP = (0.0, 0.0, 0.8)
-"""The centre of the table's top in Lift's and Stack's scenes (robosuite's `table_offset`)."""
+    table_top: tuple[float, float, float] = TABLE_TOP
+    """The centre of the env's table top (robosuite's `table_offset`: NutAssembly's is 2 cm
+    higher than Lift's and Stack's)."""
 
 
 class RobosuiteEnv(gym.Env[Obs, Act]):
@@ -195,7 +198,7 @@ class RobosuiteEnv(gym.Env[Obs, Act]):
                 rotation=None,  # a random yaw
                 ensure_object_boundary_in_range=False,
                 ensure_valid_placement=True,
-                reference_pos=np.array(TABLE_TOP),
+                reference_pos=np.array(placement.table_top),
                 z_offset=0.01,
             )
         self.sim_env: Any = robosuite.make(
