@@ -4,8 +4,9 @@ It joins the cluster at `RAY_ADDRESS` when that is set, and otherwise starts a l
 per core. Each run is a task needing one CPU; a task whose worker is lost is retried (up to
 `MAX_RETRIES` times) and resumes from the run's last checkpoint, as any resumed run does, so the
 results folder must be on a filesystem every node sees. The missing artifacts the runs need
-(`benchmark.artifact_plan`) are built first, on the driver, into the artifact store, which must be
-on such a filesystem too: the runs only load them. Ctrl-C behaves as with the local launcher:
+(`benchmark.artifact_plan`) are built first, on the driver (independent chains in parallel over its
+cores, as the local launcher does), into the artifact store, which must be on such a filesystem
+too: the runs only load them. Ctrl-C behaves as with the local launcher:
 once asks every run to checkpoint at its next episode start and stop, twice cancels at once.
 """
 
@@ -145,7 +146,8 @@ def launch_ray(
     pending: dict[Any, ResolvedRun] = {}
     try:
         with display:
-            build_artifacts(todo, store, display)  # on the driver, once; every node loads them
+            # on the driver, once, in parallel over its own cores; every node loads them
+            build_artifacts(todo, store, display, default_workers())
             with _StopSignal(request_stop) as signal_:
                 for cell in todo:
                     ref = remote.remote(
