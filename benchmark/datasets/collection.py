@@ -9,7 +9,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from benchmark.datasets.format import Episode
+from benchmark.datasets.format import Demonstrations, Episode, describe_files
 
 T = TypeVar("T")
 
@@ -131,3 +131,35 @@ def collection_counts(
             for i, name in enumerate(controllers)
         },
     }
+
+
+def scripted_demonstrations(
+    kept: Sequence[Episode],
+    tried: int,
+    controllers: Sequence[str],
+    dims: tuple[int, int],
+    files: tuple[str, str],
+    source: str,
+) -> Demonstrations:
+    """A scripted collection's kept episodes with the metadata every family records.
+
+    Args:
+        kept: the kept episodes.
+        tried: how many episodes were run (kept and dropped).
+        controllers: the family's controller names (an episode's `controller` indexes them).
+        dims: the observation and action sizes.
+        files: what an observation and what an action is (for metadata.json's `files`).
+        source: where the controllers come from.
+
+    Returns:
+        The demonstrations (the dataset stage adds the dataset key to the metadata).
+    """
+    obs_dim, act_dim = dims
+    meta = {
+        **collection_counts(kept, tried, controllers),
+        "obs_dim": int(obs_dim),
+        "action_dim": int(act_dim),
+        "files": describe_files(observations=files[0], actions=files[1], act_dim=act_dim),
+        "source": source,
+    }
+    return Demonstrations(list(kept), int(obs_dim), int(act_dim), meta)

@@ -28,13 +28,13 @@ from typing import Any
 import numpy as np
 
 from benchmark.datasets.collection import (
-    collection_counts,
     episode_rng,
     record_until_success,
     run_in_chunks,
+    scripted_demonstrations,
 )
 from benchmark.datasets.families import DataFamily, register_data_family
-from benchmark.datasets.format import Demonstrations, Episode, describe_files
+from benchmark.datasets.format import Demonstrations, Episode
 from benchmark.tasks.metaworld_tasks import (
     DATA_FAMILY,
     DOWNSTREAM_TASKS,
@@ -130,18 +130,17 @@ def collect_demonstrations(
         progress,
     )  # fmt: skip
     kept = [ep for ep in results if len(ep.actions) > SUBSEQ_LEN + 1]
-    meta = {
-        **collection_counts(kept, episodes, source_tasks()),
-        "obs_dim": OBS_DIM,
-        "action_dim": ACTION_DIM,
-        "files": describe_files(
-            observations="MetaWorld's 39-d observation before each action",
-            actions="expert action + noise, clipped to [-1, 1] (what the env executed)",
-            act_dim=ACTION_DIM,
+    return scripted_demonstrations(
+        kept,
+        episodes,
+        source_tasks(),
+        (OBS_DIM, ACTION_DIM),
+        (
+            "MetaWorld's 39-d observation before each action",
+            "expert action + noise, clipped to [-1, 1] (what the env executed)",
         ),
-        "source": "MetaWorld 3.1.1's scripted policies (metaworld.policies) on source_tasks()",
-    }
-    return Demonstrations(kept, OBS_DIM, ACTION_DIM, meta)
+        "MetaWorld 3.1.1's scripted policies (metaworld.policies) on source_tasks()",
+    )
 
 
 register_data_family(

@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from benchmark.datasets.collection import collection_counts, episode_rng, run_in_chunks
+from benchmark.datasets.collection import episode_rng, run_in_chunks, scripted_demonstrations
 from benchmark.datasets.families import DataFamily, register_data_family
-from benchmark.datasets.format import Demonstrations, Episode, describe_files
+from benchmark.datasets.format import Demonstrations, Episode
 from benchmark.tasks.reskill import controllers as ctl
 from benchmark.tasks.reskill.tasks import DATA_TASKS, TASK_CLASSES, VERSION
 
@@ -112,19 +112,14 @@ def collect_demonstrations(
     """The family's kept episodes and their metadata (beside the dataset key, which the dataset
     stage adds): counts, per-controller successes, what the files hold."""
     kept = generate(family, episodes, seed, workers, noise, progress)
-    obs_dim = TASK_CLASSES[DATA_TASKS[family]].obs_dim
-    meta = {
-        **collection_counts(kept, episodes, ctl.FAMILY_CONTROLLERS[family]),
-        "obs_dim": int(obs_dim),
-        "action_dim": ACTION_DIM,
-        "files": describe_files(
-            observations="observation + goal before each action",
-            actions="controller action + noise, unclipped",
-            act_dim=ACTION_DIM,
-        ),
-        "source": "ReSkill data/collect_demos.py and utils/controllers/*.py (krishanrana/reskill)",
-    }
-    return Demonstrations(kept, obs_dim, ACTION_DIM, meta)
+    return scripted_demonstrations(
+        kept,
+        episodes,
+        ctl.FAMILY_CONTROLLERS[family],
+        (TASK_CLASSES[DATA_TASKS[family]].obs_dim, ACTION_DIM),
+        ("observation + goal before each action", "controller action + noise, unclipped"),
+        "ReSkill data/collect_demos.py and utils/controllers/*.py (krishanrana/reskill)",
+    )
 
 
 @functools.cache

@@ -35,13 +35,13 @@ import gymnasium as gym
 import numpy as np
 
 from benchmark.datasets.collection import (
-    collection_counts,
     episode_rng,
     record_until_success,
     run_in_chunks,
+    scripted_demonstrations,
 )
 from benchmark.datasets.families import DataFamily, register_data_family
-from benchmark.datasets.format import Demonstrations, Episode, describe_files
+from benchmark.datasets.format import Demonstrations, Episode
 from benchmark.tasks.reskill import controllers as reskill_noise
 from benchmark.tasks.robosuite import controllers
 from benchmark.tasks.robosuite.tasks import (
@@ -260,18 +260,17 @@ def collect_demonstrations(
         progress,
     )  # fmt: skip
     kept = [ep for ep in results if len(ep.actions) > SUBSEQ_LEN + 1]
-    meta = {
-        **collection_counts(kept, episodes, CONTROLLERS),
-        "obs_dim": OBS_DIM,
-        "action_dim": ACTION_DIM,
-        "files": describe_files(
-            observations="the robosuite tasks' 72-d observation before each action",
-            actions="controller action + noise, clipped to [-1, 1] (what the env executed)",
-            act_dim=ACTION_DIM,
+    return scripted_demonstrations(
+        kept,
+        episodes,
+        CONTROLLERS,
+        (OBS_DIM, ACTION_DIM),
+        (
+            "the robosuite tasks' 72-d observation before each action",
+            "controller action + noise, clipped to [-1, 1] (what the env executed)",
         ),
-        "source": "this project's scripted controllers (benchmark.tasks.robosuite.controllers)",
-    }
-    return Demonstrations(kept, OBS_DIM, ACTION_DIM, meta)
+        "this project's scripted controllers (benchmark.tasks.robosuite.controllers)",
+    )
 
 
 register_data_family(
