@@ -152,8 +152,10 @@ class _Session:
         self.elapsed_before = 0.0  # wall time of earlier sessions of this run
         self.last_checkpoint_step = 0
         self.started = time.monotonic()
-        self.start_steps = 0
         self.last_progress = 0.0
+        self.rate_origin: tuple[int, float] | None = (
+            None  # (steps, time) of this session's 1st step
+        )
         self.env: BudgetEnv | None = None
         self.algo: Algorithm | None = None
         self.eval_env: Any = None
@@ -268,6 +270,8 @@ class _Session:
         if steps % self.eval_interval == 0 or steps == self.budget:
             self._evaluate()
         now = time.monotonic()
+        if self.rate_origin is None:
+            self.rate_origin = (steps, now)
         if self.progress is not None and (
             now - self.last_progress >= PROGRESS_PERIOD_S or steps == self.budget
         ):
@@ -277,9 +281,18 @@ class _Session:
                     "event": "progress",
                     "steps": steps,
                     "budget": self.budget,
-                    "steps_per_s": (steps - self.start_steps) / max(now - self.started, 1e-9),
+                    "steps_per_s": self._rate(steps, now),
                 }
             )
+
+    def _rate(self, steps: int, now: float) -> float:
+        """Env steps per second since this session's first step (0 until a second one): the
+        setup before it (env, algorithm, skill model) is no step rate."""
+        assert self.rate_origin is not None
+        first_steps, first_time = self.rate_origin
+        if steps <= first_steps or now <= first_time:
+            return 0.0
+        return (steps - first_steps) / (now - first_time)
 
     def _episode_end(self, row: dict[str, Any]) -> None:
         # Held until the next reset (or the run's end): the algorithm may still annotate it.
@@ -353,7 +366,7 @@ class _Session:
         harness = checkpoint["harness"]
         self.algo.load_state_dict(checkpoint["algorithm"])
         self.env.restore(int(harness["steps"]), int(harness["episodes"]))
-        self.start_steps = self.last_checkpoint_step = self.env.steps
+        self.last_checkpoint_step = self.env.steps
         self.evals = [dict(row) for row in harness["evals"]]
         self.elapsed_before = float(harness["wall_time"])
         self.run.write_evals(self.evals)  # drop rows written after the checkpoint

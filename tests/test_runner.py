@@ -305,3 +305,15 @@ def test_episode_log_resume_drops_rows_after_the_checkpoint_and_a_torn_line(tmp_
         "20,1,0.5,10,",
         "30,2,9.0,10,1",
     ]
+
+
+def test_progress_rate_counts_from_the_first_step_not_from_the_setup(write_suite, tmp_path):
+    suite = load_suite(write_suite(small_suite(budget=300)))
+    [cell] = expand(suite)
+    messages: list[dict] = []
+    assert run_cell(cell, tmp_path / cell.folder_name, progress=messages.append).status == "done"
+    progress = [m for m in messages if m.get("event") == "progress"]
+    # The first step's message has no rate yet (the setup before it is not stepping), so the
+    # display predicts that cell instead of dividing its budget by a near-zero rate.
+    assert progress[0]["steps"] == 1 and progress[0]["steps_per_s"] == 0.0
+    assert progress[-1]["steps"] == 300 and progress[-1]["steps_per_s"] > 0.0
