@@ -176,7 +176,7 @@ def _add_list_command(commands: Any) -> None:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from benchmark.plan import expand
+    from benchmark.plan import before_first_update, expand
     from benchmark.runner import RunOptions
     from benchmark.spec import SuiteError, load_suite
 
@@ -189,6 +189,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"invalid suite:\n{error}", file=sys.stderr)
         return EXIT_BAD_INPUT
     cells = expand(suite)
+    for warning in before_first_update(cells):
+        print(f"warning: {warning}", file=sys.stderr)
     results = args.results or Path("results") / suite.name
     if args.dry_run:
         return _dry_run(cells, results, args)

@@ -63,3 +63,30 @@ def _points(suite: Suite, algorithm: str) -> list[tuple[str, dict[str, Any]]]:
         if variant.algorithms is None or algorithm in variant.algorithms:
             points += variant_points(variant)
     return points
+
+
+def before_first_update(cells: list[ResolvedRun]) -> list[str]:
+    """Warnings for cells whose budget ends before their algorithm's first update: their
+    evaluations can only score the untrained policy (e.g. a PPO-based skill method whose first
+    epoch of acting is longer than the budget).
+
+    Args:
+        cells: a suite's cells.
+
+    Returns:
+        One line per (algorithm, task, budget, env steps before the first update) that is short.
+    """
+    short: dict[tuple[str, str, int, int], int] = {}
+    for cell in cells:
+        entry = get_algorithm(cell.algorithm)
+        config = entry.config_class.model_validate(cell.algorithm_config)
+        first_update = int(entry.cost_hint.warmup_env_steps(config))
+        if cell.budget <= first_update:
+            key = (cell.algorithm, cell.task, cell.budget, first_update)
+            short[key] = short.get(key, 0) + 1
+    return [
+        f"{algorithm} on {task} ({count} cells): the budget of {budget:,} env steps ends before "
+        f"its first update (after {first:,} env steps of acting): its evaluations score the "
+        f"untrained policy"
+        for (algorithm, task, budget, first), count in short.items()
+    ]

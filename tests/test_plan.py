@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from benchmark.plan import expand
+from benchmark.plan import before_first_update, expand
 from benchmark.spec import validate_suite
 from benchmark.variants import BASE_VARIANT
 from tests.helpers import small_suite
@@ -84,3 +84,16 @@ def test_run_id_changes_with_config_and_only_with_config():
     assert a.run_id == b.run_id
     assert len({a.run_id, c.run_id, d.run_id}) == 3
     assert a.folder_name.startswith("sac-gym_Pendulum-v1-s0-") and a.folder_name.endswith(a.run_id)
+
+
+def test_cells_whose_budget_ends_before_the_first_update_are_named():
+    # SMALL_SAC starts learning after 200 steps; PPO-based DSR after its first epoch of acting
+    # (3,000 skills of 10 steps), so a 20,000-step budget leaves it untrained.
+    sac = cells_of(budget=200, seeds=2)
+    [line] = before_first_update(sac)
+    assert line.startswith("sac on gym/Pendulum-v1 (2 cells): the budget of 200 env steps")
+    assert "after 200 env steps" in line
+    assert before_first_update(cells_of(budget=201)) == []
+    dsr = cells_of(algorithms={"dsr": {}}, tasks=["reskill/table_cleanup"], budget=20_000)
+    [line] = before_first_update(dsr)
+    assert "dsr on reskill/table_cleanup" in line and "after 30,000 env steps" in line
