@@ -8,7 +8,8 @@
 # update epoch and SPiRL 10k steps of updates: early learning at most. (Until 2026-12-18 this
 # suite had 20,000 steps, which left every method but SAC untrained; `run` now warns of that.)
 # robosuite steps at ~100/s on one core, and a 10-episode evaluation is 5,000 of them, so
-# evaluations come every 30k steps (at 0, 30k and 60k).
+# evaluations come every 30k steps (at 0, 30k and 60k): report it with `--last-k 1`, so that the
+# final score is the last evaluation, not the mean of all three.
 # ESTIMATE (`python -m benchmark run suites/robosuite-short.yaml --dry-run --workers 2`): see
 # docs/long-horizon.md.
 name: robosuite-short
