@@ -153,9 +153,8 @@ class _Session:
         self.last_checkpoint_step = 0
         self.started = time.monotonic()
         self.last_progress = 0.0
-        self.rate_origin: tuple[int, float] | None = (
-            None  # (steps, time) of this session's 1st step
-        )
+        # (steps, time) at this session's first step, where its step rate is counted from
+        self.rate_origin: tuple[int, float] | None = None
         self.env: BudgetEnv | None = None
         self.algo: Algorithm | None = None
         self.eval_env: Any = None

@@ -103,16 +103,18 @@ def _move(eef: np.ndarray, target: np.ndarray, gripper: float, yaw: float = 0.0)
     return action
 
 
-def _grasp(scene: Scene) -> np.ndarray:
-    """Reach above the cube, descend with the fingers open, close them on it."""
-    above = scene.cube + np.array([0.0, 0.0, HOVER])
-    if np.linalg.norm((scene.cube - scene.eef)[:2]) > ALIGNED_XY:
-        height = max(scene.eef[2], scene.cube[2] + HOVER / 2)  # stay clear while moving across
-        return _move(scene.eef, np.array([*above[:2], height]), OPEN)
-    grasp_at = scene.cube - np.array([0.0, 0.0, GRASP_DEPTH])
-    if scene.eef[2] - grasp_at[2] > 0.01:
-        return _move(scene.eef, grasp_at, OPEN)
-    return _move(scene.eef, grasp_at, CLOSE)
+def _grasp(
+    eef: np.ndarray, point: np.ndarray, depth: float = GRASP_DEPTH, turn: float = 0.0
+) -> np.ndarray:
+    """Reach above `point` while turning the hand by `turn` (rad), descend with the fingers open
+    to `depth` below it, close them there."""
+    if np.linalg.norm((point - eef)[:2]) > ALIGNED_XY or abs(turn) > YAW_ALIGNED:
+        height = max(eef[2], point[2] + HOVER / 2)  # stay clear while moving across
+        return _move(eef, np.array([*point[:2], height]), OPEN, turn)
+    grasp_at = point - np.array([0.0, 0.0, depth])
+    if eef[2] - grasp_at[2] > 0.01:
+        return _move(eef, grasp_at, OPEN, turn)
+    return _move(eef, grasp_at, CLOSE, turn)
 
 
 def lift(
@@ -122,7 +124,7 @@ def lift(
     scene = Scene.of(obs, slot)
     done = scene.holding() and scene.cube[2] > table_height + height - 0.02
     if not scene.holding():
-        return _grasp(scene), done
+        return _grasp(scene.eef, scene.cube), done
     target = np.array([*scene.eef[:2], table_height + height])
     return _move(scene.eef, target, CLOSE), done
 
@@ -138,7 +140,7 @@ def carry_to(obs: np.ndarray, slot: int, release_at: np.ndarray) -> tuple[np.nda
             scene.gap > HELD_GAP
         )
     if not scene.holding():
-        return _grasp(scene), False
+        return _grasp(scene.eef, scene.cube), False
     carry_height = release_at[2] + HOVER
     if np.linalg.norm(offset[:2]) > ALIGNED_XY:
         if scene.cube[2] < carry_height - 0.02:  # up first, then across
@@ -185,12 +187,7 @@ def insert(
         if from_peg < 0.02 and nut[2] < PEGS_TABLE_HEIGHT + 0.05:  # on the peg: back off
             return _move(eef, eef + np.array([0.0, 0.0, 0.05]), OPEN), True
         turn = _wrap(nut_yaw - yaw_of(obs[EEF_QUAT]), np.pi)  # the fingers' axis is symmetric
-        if np.linalg.norm(offset[:2]) > ALIGNED_XY or abs(turn) > YAW_ALIGNED:
-            height = max(eef[2], handle[2] + HOVER / 2)
-            return _move(eef, np.array([*handle[:2], height]), OPEN, turn), False
-        if eef[2] - handle[2] > 0.01:
-            return _move(eef, handle, OPEN, turn), False
-        return _move(eef, handle, CLOSE, turn), False
+        return _grasp(eef, handle, depth=0.0, turn=turn), False
     square = _wrap(-nut_yaw, np.pi / 2)  # the nut's hole fits the peg every quarter turn
     if from_peg < 0.02 and nut[2] < PEG_TOP - RELEASE_DEPTH:  # around the peg: let it drop
         return _move(eef, eef, OPEN), False
