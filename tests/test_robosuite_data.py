@@ -24,7 +24,7 @@ def test_collection_is_seeded_per_episode_and_replays_from_its_reset_seed():
         env, reset_seed, limit = family.replay_start(5, episode.index, episode.controller)
         obs, _ = env.reset(seed=reset_seed)
         np.testing.assert_allclose(obs, episode.observations[0], atol=1e-6)
-        assert limit == data.SCENES[data.scene_of(episode.controller)].max_steps
+        assert limit == data.episode_limit(episode.controller)
 
 
 def test_the_scene_places_its_cubes_across_a_wider_square_than_the_tasks():

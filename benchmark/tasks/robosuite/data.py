@@ -203,18 +203,24 @@ def _scene_env(scene: str) -> RobosuiteEnv:
     return RobosuiteEnv(setup.env_name, setup.objects, setup.max_steps, placement=setup.placement)
 
 
-def scene_of(controller: int) -> str:
+def _scene_of(controller: int) -> str:
+    """The scene `controller` acts in."""
     return CONTROLLERS[controller].split("/")[0]
 
 
+def episode_limit(controller: int) -> int:
+    """Steps an episode of `controller` may last (its scene's)."""
+    return SCENES[_scene_of(controller)].max_steps
+
+
 def _goal_env(controller: int, task: EpisodeTask) -> SceneGoalEnv:
-    return SceneGoalEnv(_scene_env(scene_of(controller)), task)
+    return SceneGoalEnv(_scene_env(_scene_of(controller)), task)
 
 
 def run_episode(seed: int, index: int, noise: bool) -> Episode:
     """One scripted episode (see the module docstring)."""
     rng, controller, task, env_seed = _episode_draws(seed, index)
-    max_steps = SCENES[scene_of(controller)].max_steps
+    max_steps = episode_limit(controller)
     added = np.zeros((max_steps, ACTION_DIM))
     if noise:
         added[:, :3] = reskill_noise.action_noise(rng, max_steps)[:, :3]
@@ -227,7 +233,7 @@ def replay_start(seed: int, index: int, controller: int) -> tuple[Any, int, int]
     _, drawn, task, env_seed = _episode_draws(seed, index)
     if drawn != controller:
         raise ValueError(f"episode {index} of seed {seed} is controller {drawn}, not {controller}")
-    return _goal_env(controller, task), env_seed, SCENES[scene_of(controller)].max_steps
+    return _goal_env(controller, task), env_seed, episode_limit(controller)
 
 
 def _run_chunk(args: tuple[int, list[int], bool]) -> list[Episode]:
