@@ -220,7 +220,7 @@ def probe_algorithm(resolved: ResolvedRun) -> AlgorithmCost:
     from benchmark.context import BudgetEnv, RunContext
     from benchmark.evaluation import evaluate
     from benchmark.runner import resolve_device
-    from benchmark.seeding import preserved_rng, seed_everything
+    from benchmark.seeding import flushed_denormals, preserved_rng, seed_everything
     from benchmark.tasks import get_task
 
     started = time.perf_counter()
@@ -233,7 +233,7 @@ def probe_algorithm(resolved: ResolvedRun) -> AlgorithmCost:
     seed = resolved.seed
     warmup = int(hint.warmup_env_steps(probe_config))
     steps = warmup + hint.probe_steps
-    with one_torch_thread(), preserved_rng():
+    with one_torch_thread(), preserved_rng(), flushed_denormals():  # as a run trains
         seed_everything(seed)
         setup_start = time.process_time()
         env, eval_env = EnvClock(task.make_env()), EnvClock(task.make_env())

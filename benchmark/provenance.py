@@ -14,6 +14,8 @@ from typing import Any
 
 import torch
 
+from benchmark.seeding import denormals_flushed
+
 # Packages whose versions can change results; recorded when installed.
 TRACKED_PACKAGES = (
     "skillbench",
@@ -87,5 +89,6 @@ def collect(seed: int, run_id: str, device: str) -> dict[str, Any]:
         "host": socket.gethostname(),
         "torch_threads": torch.get_num_threads(),
         "numerics": numerics_platform(),
+        "flush_denormals": denormals_flushed(),
         "device": device,
     }

@@ -26,7 +26,7 @@ from benchmark.artifacts import MANIFEST, ArtifactStore, verify
 from benchmark.context import BudgetEnv, RunContext
 from benchmark.evaluation import evaluate
 from benchmark.resolved import ResolvedRun
-from benchmark.seeding import get_rng_states, seed_everything, set_rng_states
+from benchmark.seeding import flushed_denormals, get_rng_states, seed_everything, set_rng_states
 from benchmark.store import (
     EPISODE_COLUMNS,
     EpisodeLog,
@@ -108,7 +108,8 @@ def run_cell(
         run.write_run(resolved)
     session = _Session(resolved, run, progress, should_stop, options)
     try:
-        session.execute(options.keep_checkpoint)
+        with flushed_denormals():
+            session.execute(options.keep_checkpoint)
     except RunInterrupted:
         return RunResult(run.path, "interrupted", session.steps)
     except Exception as error:

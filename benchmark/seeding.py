@@ -1,4 +1,5 @@
-"""Seeds and RNG states: independent streams derived from a run seed; global RNG save/restore."""
+"""Seeds and RNG states: independent streams derived from a run seed; global RNG save/restore;
+the float mode a run's numbers depend on (denormals flushed to zero)."""
 
 from __future__ import annotations
 
@@ -52,3 +53,34 @@ def preserved_rng() -> Iterator[None]:
         yield
     finally:
         set_rng_states(states)
+
+
+_denormals_flushed = False
+
+
+@contextmanager
+def flushed_denormals() -> Iterator[bool]:
+    """Train with denormal floats flushed to zero, as XLA does on CPU; restore IEEE mode after.
+
+    Adam's first moment of a unit whose gradient is exactly zero (a dead ReLU) decays by 0.9 a
+    step into the denormal range, where CPU arithmetic is many times slower: after 4,000 SAC
+    steps about 5% of its state is denormal (docs/performance.md). Only training is flushed:
+    skill-model builds keep IEEE arithmetic, so their bytes do not depend on what ran before them
+    in the same process.
+
+    Yields:
+        Whether this CPU supports flushing (False: the block runs in IEEE mode).
+    """
+    global _denormals_flushed
+    previous = _denormals_flushed
+    _denormals_flushed = torch.set_flush_denormal(True)
+    try:
+        yield _denormals_flushed
+    finally:
+        _denormals_flushed = previous
+        torch.set_flush_denormal(previous)
+
+
+def denormals_flushed() -> bool:
+    """Whether this process now flushes denormal floats to zero (`flushed_denormals`)."""
+    return _denormals_flushed

@@ -317,3 +317,40 @@ def test_progress_rate_counts_from_the_first_step_not_from_the_setup(write_suite
     # display predicts that cell instead of dividing its budget by a near-zero rate.
     assert progress[0]["steps"] == 1 and progress[0]["steps_per_s"] == 0.0
     assert progress[-1]["steps"] == 300 and progress[-1]["steps_per_s"] > 0.0
+
+
+class DenormalProbeConfig(AlgorithmConfig):
+    pass
+
+
+SMALLEST_NORMAL_FLOAT32 = float(np.finfo(np.float32).tiny)
+
+
+if "test_denormal_probe" not in ALGORITHMS:
+
+    @register_algorithm("test_denormal_probe")
+    class DenormalProbe(RandomActingAlgorithm):
+        """Logs what a denormal float32 becomes in its training arithmetic (0: flushed)."""
+
+        config_class = DenormalProbeConfig
+
+        def on_step(self, ctx: TrainContext) -> None:
+            import torch
+
+            denormal = torch.tensor([SMALLEST_NORMAL_FLOAT32 / 4], dtype=torch.float32)
+            ctx.log({"denormal_times_one": float((denormal * 1.0).item())})
+
+
+def test_training_flushes_denormals_and_provenance_says_so(write_suite, tmp_path):
+    import torch
+
+    suite = load_suite(write_suite(small_suite(algorithms={"test_denormal_probe": {}}, budget=200)))
+    [cell] = expand(suite)
+    assert run_cell(cell, tmp_path / cell.folder_name).status == "done"
+    run = RunFolder(tmp_path / cell.folder_name)
+    logged = [json.loads(line)["denormal_times_one"] for line in run.diagnostics.open()]
+    assert logged and set(logged) == {0.0}
+    assert json.loads(run.provenance.read_text())["sessions"][0]["flush_denormals"] is True
+    # outside training (skill builds, this test) arithmetic is IEEE again: the check can fail
+    after = torch.tensor([SMALLEST_NORMAL_FLOAT32 / 4], dtype=torch.float32) * 1.0
+    assert float(after.item()) > 0.0
