@@ -123,7 +123,35 @@ def _add_run_command(commands: Any) -> None:
         "the cluster at RAY_ADDRESS or a local one (needs the 'ray' extra)",
     )
     _add_run_mode_flags(run)
+    _add_run_scope_flags(run)
     run.set_defaults(handler=_cmd_run)
+
+
+def _add_run_scope_flags(run: argparse.ArgumentParser) -> None:
+    """The flags of `run` that choose which part of a suite runs now: a time limit, an
+    algorithm subset, a shard."""
+    run.add_argument(
+        "--time-limit",
+        default=None,
+        metavar="DURATION",
+        help="stop within DURATION (90m, 2h30m, 5400): start only the cells and artifact "
+        "builds the cost model predicts to end inside it, checkpoint the running cells at "
+        "the limit, exit 0 with a summary; the same command resumes",
+    )
+    run.add_argument(
+        "--algorithms",
+        default=None,
+        metavar="NAME[,NAME]",
+        help="run only these algorithms' cells (the results folder still records the whole "
+        "suite; the others run in a later command)",
+    )
+    run.add_argument(
+        "--shard",
+        default=None,
+        metavar="K/N",
+        help="run only shard K of N of the suite's cells (a split by cell id, balanced by "
+        "predicted cost, the same on every machine); `benchmark merge` joins the shards",
+    )
 
 
 def _add_run_mode_flags(run: argparse.ArgumentParser) -> None:
@@ -189,18 +217,23 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"invalid suite:\n{error}", file=sys.stderr)
         return EXIT_BAD_INPUT
     cells = expand(suite)
-    for warning in before_first_update(cells):
+    try:
+        selected = _selected_cells(cells, args)
+    except ValueError as error:
+        print(error, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    for warning in before_first_update(selected):
         print(f"warning: {warning}", file=sys.stderr)
     results = args.results or Path("results") / suite.name
     if args.dry_run:
-        return _dry_run(cells, results, args)
+        return _dry_run(selected, results, args)
     prepared = _prepare_results(results, suite, cells, args)
     if prepared is not None:
         return prepared
     # absolute: pool workers and Ray nodes may not share this process's working directory
     options = RunOptions(suite.checkpoint.keep, args.artifacts.resolve())
     try:
-        summary = _launch(cells, results, options, args)
+        summary = _launch(selected, results, options, args)
     except KeyboardInterrupt:  # the second Ctrl-C: the runs were killed at once
         print(
             "\ninterrupted at once: each run's last checkpoint remains; run the same command "
@@ -216,7 +249,59 @@ def _cmd_run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_FAILED
-    return _report_launch(summary, cells, results, args.modified_left)
+    return _report_launch(summary, selected, results, args.modified_left, _resume_command(args))
+
+
+def _selected_cells(cells: Sequence[ResolvedRun], args: argparse.Namespace) -> list[ResolvedRun]:
+    """The cells this command runs: `--algorithms`, then `--shard`, of the suite's cells; also
+    checks `--time-limit` and the launcher it needs. Raises ValueError saying what was wrong."""
+    from benchmark.launchers.time_limit import parse_duration
+
+    args.time_limit_s = None
+    if args.time_limit is not None:
+        try:
+            args.time_limit_s = parse_duration(args.time_limit)
+        except ValueError as error:
+            raise ValueError(f"--time-limit: {error}") from None
+        if args.launcher != "local":
+            raise ValueError("--time-limit: only the local launcher keeps a time limit")
+    selected = list(cells)
+    if args.algorithms is not None:
+        names = [n.strip() for n in args.algorithms.split(",") if n.strip()]
+        known = sorted({c.algorithm for c in cells})
+        unknown = [n for n in names if n not in known]
+        if unknown or not names:
+            raise ValueError(
+                f"--algorithms: {', '.join(unknown) or args.algorithms!r} not in this suite; "
+                f"its algorithms: {', '.join(known)}"
+            )
+        selected = [c for c in selected if c.algorithm in names]
+    if args.shard is not None:
+        from benchmark.shards import parse_shard, select_shard
+
+        try:
+            k, n = parse_shard(args.shard)
+        except ValueError as error:
+            raise ValueError(f"--shard: {error}") from None
+        selected = select_shard(selected, k, n)
+    return selected
+
+
+def _resume_command(args: argparse.Namespace) -> str:
+    """The command line that carries this launch on (the same cells, results and artifacts)."""
+    import shlex
+
+    words = ["python", "-m", "benchmark", "run", str(args.suite)]
+    if args.results is not None:
+        words += ["--results", str(args.results)]
+    words += ["--artifacts", str(args.artifacts)]
+    for value in args.set_values:
+        words += ["--set", value]
+    for flag in ("workers", "algorithms", "shard", "time_limit"):
+        value = getattr(args, flag)
+        if value is not None:
+            words += [f"--{flag.replace('_', '-')}", str(value)]
+    return shlex.join(words)
 
 
 def _launch(
@@ -230,32 +315,43 @@ def _launch(
         from benchmark.launchers.ray_launcher import launch_ray
 
         return launch_ray(cells, results, options, Display(len(cells)))
-    return launch(cells, results, workers=args.workers, options=options)
+    from benchmark.launchers.time_limit import TimeLimit
+
+    limit = TimeLimit(args.time_limit_s) if args.time_limit_s is not None else None
+    return launch(cells, results, workers=args.workers, options=options, time_limit=limit)
 
 
 def _report_launch(
-    summary: Summary, cells: Sequence[ResolvedRun], results: Path, modified_left: Sequence[str]
+    summary: Summary,
+    cells: Sequence[ResolvedRun],
+    results: Path,
+    modified_left: Sequence[str],
+    resume: str,
 ) -> int:
     """Print what a launch did; returns the exit code of `run`.
 
     Args:
         summary: the launch's summary.
-        cells: the cells of the suite.
+        cells: the cells the launch was given.
         results: the results folder.
         modified_left: finished cells modified since they finished that were not rerun.
+        resume: the command that carries the launch on.
 
     Returns:
         EXIT_INTERRUPTED if the launch was interrupted, EXIT_FAILED if a cell failed or was
-        left modified, EXIT_OK otherwise.
+        left modified, EXIT_OK otherwise (a time limit reached included).
     """
     from benchmark.store import RunFolder
 
     done = summary.count("done") + summary.count("skipped")
     interrupted = [r for _, r in summary.results if r.status == "interrupted"]
     not_started = sum(1 for r in interrupted if RunFolder(r.folder).status() == "pending")
+    not_started += len(summary.not_started)
+    stopped = len(interrupted) - (not_started - len(summary.not_started))
     print(
         f"{done}/{len(cells)} cells done ({summary.count('skipped')} were done already), "
-        f"{summary.count('failed')} failed, {len(interrupted) - not_started} interrupted"
+        f"{summary.count('failed')} failed, {stopped} "
+        + ("stopped" if summary.time_limit else "interrupted")
         + (f", {not_started} not started" if not_started else "")
         + f"; results in {results}"
     )
@@ -264,6 +360,8 @@ def _report_launch(
             f"  failed: {cell.folder_name}: {result.reason} (see {result.folder}/failed.json)",
             file=sys.stderr,
         )
+    if summary.time_limit is not None:
+        _report_time_limit(summary, done < len(cells), resume)
     if summary.interrupted:
         print("interrupted: run the same command again to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
@@ -274,6 +372,23 @@ def _report_launch(
             file=sys.stderr,
         )
     return EXIT_FAILED if summary.failed or modified_left else EXIT_OK
+
+
+def _report_time_limit(summary: Summary, work_left: bool, resume: str) -> None:
+    """The summary lines of a time-limited launch: the limit, what was left and why, the time
+    left and the command that resumes."""
+    from benchmark.cost import format_duration
+
+    assert summary.time_limit is not None
+    limit = summary.time_limit
+    used = format_duration(limit.seconds - limit.left())
+    reached = "reached" if summary.limit_reached else "not reached"
+    print(f"time limit {limit.text} {reached} (ran {used})")
+    for cell, why in summary.not_started:
+        print(f"  not started: {cell.folder_name}: {why}")
+    if work_left:
+        print(f"predicted time left on this machine: ~{format_duration(summary.seconds_left)}")
+        print(f"resume with: {resume}")
 
 
 REPLACED = "replaced"

@@ -14,14 +14,23 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rich.console import Console, Group
 from rich.live import Live
 from rich.table import Table
 from rich.text import Text
 
-from benchmark.cost import PlannedCell, RunningCell, format_duration, remaining_seconds
+from benchmark.cost import (
+    PlannedCell,
+    RunningCell,
+    format_duration,
+    remaining_seconds,
+    speed_factor,
+)
+
+if TYPE_CHECKING:
+    from benchmark.launchers.time_limit import TimeLimit
 
 PLAIN_SUMMARY_PERIOD_S = 30.0
 
@@ -47,6 +56,8 @@ class Display:
         """Env steps that failed or interrupted cells will not take in this launch."""
         self.building: str | None = None
         """The artifact being built before the cells start (`build_started`)."""
+        self.time_limit: TimeLimit | None = None
+        self.stop_reason = ""
 
     # -- context: start and stop the live view ----------------------------------------------
 
@@ -66,16 +77,22 @@ class Display:
 
     # -- events -----------------------------------------------------------------------------
 
-    def expect(self, work: Sequence[PlannedCell], workers: int) -> None:
+    def expect(
+        self, work: Sequence[PlannedCell], workers: int, time_limit: TimeLimit | None = None
+    ) -> None:
         """Announce the cells this launch will run (in the order they start), with their
         predicted seconds where known, and how many run at once.
 
         Args:
             work: the cells to run.
             workers: parallel runs.
+            time_limit: the launch's time limit, if any (shown with what still fits).
         """
         self.work = {cell.name: cell for cell in work}
         self.workers = max(1, workers)
+        self.time_limit = time_limit
+        if time_limit is not None:
+            self._plain(f"time limit {time_limit.text}: {self._limit_text()}")
         self._refresh()
 
     def started(self, name: str, resumed: bool = False) -> None:
@@ -125,10 +142,13 @@ class Display:
         self._plain(f"{status:<8} {name}" + (" " if status == "built" else ": ") + detail)
         self._refresh()
 
-    def stopping(self) -> None:
+    def stopping(self, reason: str = "") -> None:
+        """Running runs were asked to stop (`reason`: why, if not a Ctrl-C)."""
         self.stop_requested = True
+        self.stop_reason = reason
+        why = f" ({reason})" if reason else ""
         self.console.print(
-            "[yellow]stopping: each running run checkpoints at its next episode start "
+            f"[yellow]stopping{why}: each running run checkpoints at its next episode start "
             "(Ctrl-C again to kill at once)[/yellow]"
         )
         self._refresh()
@@ -149,8 +169,19 @@ class Display:
         """Env steps per second of all running runs together (each measured since its start)."""
         return sum(float(state.get("steps_per_s", 0.0)) for state in self.running.values())
 
+    def slowdown(self) -> float:
+        """Measured over predicted seconds of this launch's cells so far (1 until measured)."""
+        return speed_factor(list(self._finished.values()), self._running_cells()) or 1.0
+
     def seconds_left(self) -> float | None:
         """Wall seconds until this launch is done (None: not known yet); see the module doc."""
+        running = self._running_cells()
+        queued = self._queued()
+        if not running and not queued:
+            return 0.0
+        return remaining_seconds(running, queued, list(self._finished.values()), self.workers)
+
+    def _running_cells(self) -> list[RunningCell]:
         now = time.monotonic()
         running = []
         for name, state in self.running.items():
@@ -165,13 +196,18 @@ class Display:
                     planned.seconds if planned else None,
                 )
             )
-        queued = self._queued()
-        if not running and not queued:
-            return 0.0
-        return remaining_seconds(running, queued, list(self._finished.values()), self.workers)
+        return running
 
     def _queued(self) -> list[PlannedCell]:
         return [cell for name, cell in self.work.items() if name not in self._started_at]
+
+    def _limit_text(self) -> str:
+        """'1.2 h left, 3 of 7 queued cells fit'."""
+        assert self.time_limit is not None
+        queued = self._queued()
+        fit = sum(1 for cell in queued if self.time_limit.fits(cell.seconds, self.slowdown()))
+        left = format_duration(max(self.time_limit.left(), 0.0))
+        return f"{left} left, {fit} of {len(queued)} queued cells fit"
 
     def progress_text(self) -> str:
         """'env steps 1,200/4,000, 350 steps/s, ~8 s left'."""
@@ -204,6 +240,8 @@ class Display:
             text += f"; building {self.building}"
         if self.running or self._queued():
             text += f"; {self.progress_text()}"
+        if self.time_limit is not None:
+            text += f"; limit {self.time_limit.text}: {self._limit_text()}"
         if self.stop_requested:
             text += "  [stopping]"
         return Text(text, style="bold")

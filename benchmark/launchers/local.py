@@ -8,6 +8,10 @@ Ctrl-C once: every running run checkpoints at its next episode start and stops; 
 yet are not started. Ctrl-C twice: the workers are killed at once (their last checkpoints remain).
 Either way the next `benchmark run` of the suite resumes where this one left off.
 
+With a time limit (`benchmark.launchers.time_limit`) a cell or a build starts only where it is
+predicted to end inside the limit, the longest fitting cell first; at the limit the running cells
+stop as at a Ctrl-C, and the launch ends normally.
+
 With `workers=1` the runs go in this process (no pool), with the same stop behaviour.
 """
 
@@ -30,10 +34,18 @@ from typing import Any
 
 import torch
 
+from benchmark.artifact_plan import plan_artifacts
 from benchmark.artifacts import ArtifactStore
-from benchmark.cost import planned_work
+from benchmark.cost import (
+    PlannedCell,
+    estimate_suite,
+    format_duration,
+    planned_work,
+    schedule_makespan,
+)
 from benchmark.launchers.builds import build_artifacts
 from benchmark.launchers.display import Display
+from benchmark.launchers.time_limit import TimeLimit, next_cell, why_not_started
 from benchmark.resolved import ResolvedRun
 from benchmark.runner import RunOptions, RunResult, run_cell
 from benchmark.store import RunFolder
@@ -45,6 +57,14 @@ class Summary:
 
     results: list[tuple[ResolvedRun, RunResult]] = field(default_factory=list)
     interrupted: bool = False
+    """Stopped by a signal (Ctrl-C, SIGTERM)."""
+    time_limit: TimeLimit | None = None
+    limit_reached: bool = False
+    """The running cells were stopped at the time limit."""
+    not_started: list[tuple[ResolvedRun, str]] = field(default_factory=list)
+    """Cells left for a later launch by the time limit, with why."""
+    seconds_left: float | None = None
+    """Predicted wall seconds of the work left after this launch, on this machine."""
 
     def count(self, status: str) -> int:
         return sum(1 for _, r in self.results if r.status == status)
@@ -138,37 +158,149 @@ def launch(
     workers: int | None = None,
     options: RunOptions | None = None,
     display: Display | None = None,
+    time_limit: TimeLimit | None = None,
 ) -> Summary:
-    """Run every cell not done yet; return what happened to each."""
+    """Run every cell not done yet (with a time limit: what fits); return what happened."""
     workers = max(1, min(workers or default_workers(), max(len(cells), 1)))
     display = display or Display(len(cells))
     options = options or RunOptions()
-    summary = Summary()
+    summary = Summary(time_limit=time_limit)
     todo = skip_finished(cells, results, summary, display)
     store = ArtifactStore(options.artifacts)
-    display.expect(planned_work(todo, results, store, workers), workers)
+    if time_limit is None:
+        work = planned_work(todo, results, store, workers)
+    else:
+        work, todo = _plan_within_limit(todo, results, store, workers, time_limit, summary)
+    display.expect(work, workers, time_limit)
     options = dataclasses.replace(options, build_artifacts=False)  # built here, before the cells
+    queue = _CellQueue(todo, work, time_limit)
     with display:
         build_artifacts(todo, store, display, workers)
         if workers == 1:
-            _launch_here(todo, results, options, display, summary)
+            _launch_here(queue, results, options, display, summary)
         else:
-            _launch_pool(todo, results, workers, options, display, summary)
+            _launch_pool(queue, results, workers, options, display, summary)
+    if time_limit is not None:
+        _record_left_over(queue, summary, workers)
     return summary
 
 
+def _plan_within_limit(
+    todo: Sequence[ResolvedRun],
+    results: Path,
+    store: ArtifactStore,
+    workers: int,
+    limit: TimeLimit,
+    summary: Summary,
+) -> tuple[list[PlannedCell], list[ResolvedRun]]:
+    """The cells' predictions (probing what is not known yet: a limit needs them) and the cells
+    whose missing artifacts can be built inside the limit; the others go to the summary.
+
+    Returns:
+        The planned cells and the cells to run, both in suite order.
+    """
+    estimate = estimate_suite(todo, results, store, workers)
+    share = estimate.core_share(idle=True)
+    seconds = {
+        c.cell.folder_name: None if c.seconds is None else c.seconds / share for c in estimate.cells
+    }
+    chains: dict[Path, float] = {}  # dataset -> seconds of its missing builds (the chain)
+    for build in estimate.builds:
+        if not build.build.exists:
+            chains[build.build.dataset] = chains.get(build.build.dataset, 0.0) + (
+                build.seconds if build.seconds is not None else float("inf")
+            )
+    buildable: list[float] = []
+    skipped: dict[Path, float] = {}
+    for dataset, chain_seconds in sorted(chains.items(), key=lambda item: item[1]):
+        if limit.fits_makespan([*buildable, chain_seconds], workers):
+            buildable.append(chain_seconds)
+        else:
+            skipped[dataset] = chain_seconds
+    models = plan_artifacts(todo, store).skill_models
+    runnable = []
+    for cell in todo:
+        model = models.get(cell.folder_name)
+        if model is not None and model.dataset.path in skipped:
+            need = limit.needed(skipped[model.dataset.path])
+            summary.not_started.append(
+                (
+                    cell,
+                    f"its skill model {model.hash} is not built and its builds need a "
+                    f"--time-limit of at least ~{format_duration(need)}",
+                )
+            )
+        else:
+            runnable.append(cell)
+    summary.seconds_left = sum(skipped.values()) / workers
+    return [
+        PlannedCell(c.folder_name, c.budget, seconds.get(c.folder_name)) for c in runnable
+    ], runnable
+
+
+def _record_left_over(queue: _CellQueue, summary: Summary, workers: int) -> None:
+    """After a time-limited launch: why each cell left in the queue was not started, and the
+    predicted time of all the work left (stopped cells counted whole: elsewhere they restart)."""
+    assert summary.time_limit is not None
+    for planned in queue.queued():
+        summary.not_started.append(
+            (queue.cells[planned.name], why_not_started(planned, summary.time_limit))
+        )
+    unfinished = {r.folder.name for _, r in summary.results if r.status in ("interrupted",)}
+    left = [p.seconds or 0.0 for p in queue.planned.values() if p.name in unfinished]
+    left += [p.seconds or 0.0 for p in queue.queued()]
+    summary.seconds_left = (summary.seconds_left or 0.0) + schedule_makespan(
+        sorted(left, reverse=True), workers
+    )
+
+
+class _CellQueue:
+    """The cells a launch has not started yet; `take` hands out the next one to start."""
+
+    def __init__(
+        self, cells: Sequence[ResolvedRun], work: Sequence[PlannedCell], limit: TimeLimit | None
+    ) -> None:
+        self.cells = {cell.folder_name: cell for cell in cells}
+        self.planned = {p.name: p for p in work}
+        self._order = [cell.folder_name for cell in cells]
+        self.limit = limit
+
+    def queued(self) -> list[PlannedCell]:
+        return [self.planned.get(n, PlannedCell(n, self.cells[n].budget)) for n in self._order]
+
+    def take(self, slowdown: float = 1.0) -> ResolvedRun | None:
+        """The next cell to start (see `time_limit.next_cell`), or None: none (fits)."""
+        chosen = next_cell(self.queued(), self.limit, slowdown)
+        if chosen is None:
+            return None
+        self._order.remove(chosen.name)
+        return self.cells[chosen.name]
+
+    def drop_all(self) -> None:
+        """Start nothing more (a stop was requested)."""
+        self._order.clear()
+
+
 def _launch_here(
-    cells: Sequence[ResolvedRun],
+    queue: _CellQueue,
     results: Path,
     options: RunOptions,
     display: Display,
     summary: Summary,
 ) -> None:
     torch.set_num_threads(TORCH_THREADS)
+    limit = queue.limit
+
+    def should_stop() -> bool:
+        if limit is not None and limit.stop_due() and not summary.limit_reached:
+            summary.limit_reached = True
+            display.stopping("the time limit is near")
+        return stop.requested or summary.limit_reached
+
     with _StopSignal(display.stopping) as stop:
-        for cell in cells:
-            if stop.requested:
-                summary.interrupted = True
+        while not should_stop():
+            cell = queue.take(display.slowdown())
+            if cell is None:
                 break
             name = cell.folder_name
             display.started(name, resumed=RunFolder(cell.folder(results)).checkpoint.exists())
@@ -176,12 +308,22 @@ def _launch_here(
                 cell,
                 cell.folder(results),
                 progress=functools.partial(display.update, name),
-                should_stop=lambda: stop.requested,
+                should_stop=should_stop,
                 options=options,
             )
             summary.results.append((cell, result))
             display.finished(name, result.status, result.reason)
-        summary.interrupted = summary.interrupted or stop.requested
+        summary.interrupted = stop.requested
+        if stop.requested:
+            _not_started_after_stop(queue, results, summary)
+
+
+def _not_started_after_stop(queue: _CellQueue, results: Path, summary: Summary) -> None:
+    """After Ctrl-C: the cells not started are recorded as interrupted (they start next time)."""
+    for planned in queue.queued():
+        cell = queue.cells[planned.name]
+        summary.results.append((cell, RunResult(cell.folder(results), "interrupted")))
+    queue.drop_all()
 
 
 # -- the pool ------------------------------------------------------------------------------------
@@ -212,13 +354,15 @@ def _run_in_worker(resolved: ResolvedRun, folder: str, name: str, options: RunOp
 
 
 def _launch_pool(
-    cells: Sequence[ResolvedRun],
+    queue: _CellQueue,
     results: Path,
     workers: int,
     options: RunOptions,
     display: Display,
     summary: Summary,
 ) -> None:
+    """Run the queue's cells over a process pool, starting one whenever a worker is free (and,
+    with a time limit, only one that fits in the time left)."""
     context = multiprocessing.get_context("spawn")
     progress_queue = context.Queue()
     stop_event = context.Event()
@@ -229,23 +373,28 @@ def _launch_pool(
         initargs=(progress_queue, stop_event, TORCH_THREADS),
     )
 
-    def request_stop() -> None:
+    def request_stop(reason: str = "") -> None:
         stop_event.set()
-        display.stopping()
+        display.stopping(reason)
 
     pending: dict[Future[RunResult], ResolvedRun] = {}
     try:
         with _StopSignal(request_stop) as stop:
-            for cell in cells:
-                future = pool.submit(
-                    _run_in_worker,
-                    cell,
-                    str(cell.folder(results)),
-                    cell.folder_name,
-                    options,
-                )
-                pending[future] = cell
-            while pending:
+            while True:
+                limit = queue.limit
+                if limit is not None and limit.stop_due() and not stop_event.is_set():
+                    summary.limit_reached = True
+                    request_stop("the time limit is near")
+                while len(pending) < workers and not stop_event.is_set():
+                    cell = queue.take(display.slowdown())
+                    if cell is None:
+                        break
+                    future = pool.submit(
+                        _run_in_worker, cell, str(cell.folder(results)), cell.folder_name, options
+                    )
+                    pending[future] = cell
+                if not pending:
+                    break
                 done, _ = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
                 _drain(progress_queue, display)
                 for future in done:
@@ -258,6 +407,8 @@ def _launch_pool(
                         "worker process lost",
                     )
             summary.interrupted = stop.requested
+            if stop.requested:
+                _not_started_after_stop(queue, results, summary)
     except KeyboardInterrupt:
         summary.interrupted = True
         for process in list(getattr(pool, "_processes", {}).values()):
