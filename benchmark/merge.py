@@ -82,6 +82,7 @@ class MergePlan:
     skipped: list[str] = field(default_factory=list)
     """One line per unfinished SRC run left out."""
     notes: list[str] = field(default_factory=list)
+    """What else the output should say (same results kept once, suite records kept, ...)."""
 
 
 def plan_merge(sources: list[Path], dest: Path) -> MergePlan:
@@ -112,11 +113,14 @@ def plan_merge(sources: list[Path], dest: Path) -> MergePlan:
 
 def _distinct_sources(sources: list[Path], plan: MergePlan) -> list[Path]:
     """The SRCs, each once, without DEST itself (noted in the plan)."""
-    seen = {plan.dest.resolve()}
+    seen: set[Path] = set()
     kept = []
     for source in map(Path, sources):
+        if source.resolve() == plan.dest.resolve():
+            plan.notes.append(f"{source} is DEST itself: left out")
+            continue
         if source.resolve() in seen:
-            plan.notes.append(f"{source} is given twice or is DEST itself: merged once")
+            plan.notes.append(f"{source} is given twice: merged once")
             continue
         seen.add(source.resolve())
         kept.append(source)
@@ -132,11 +136,11 @@ def _check_suites(sources: list[Path], dest: Path) -> tuple[list[SuiteRecord], S
         dest_record = read_suite_record(dest) if (dest / SUITE_RECORD).exists() else None
     except StatusError as error:
         raise MergeRefused(str(error)) from None
-    named = [(dest, dest_record)] if dest_record is not None else []
-    named += list(zip(sources, records, strict=True))
+    named = list(zip(sources, records, strict=True))
+    if dest_record is not None:
+        named.insert(0, (dest, dest_record))
     first_path, first = named[0]
     for path, record in named[1:]:
-        assert first is not None and record is not None
         if record.name != first.name:
             raise MergeRefused(
                 f"{first_path} holds suite {first.name!r} and {path} suite {record.name!r}: "
@@ -234,10 +238,12 @@ def _plan_runs(plan: MergePlan, sources: list[Path]) -> None:
         if name in in_dest:
             _check_not_running(in_dest[name], kept)
             plan.replaced.append(name)
+        elif (plan.dest / name).exists():
+            raise MergeRefused(f"{plan.dest / name} is in the way of {kept}: not a run folder")
         plan.runs.append(kept)
     for folder in unfinished:
-        state = RunFolder(folder).status()
-        where = "a finished copy is in the merge" if folder.name in copies else "`run` runs it"
+        state, superseded = RunFolder(folder).status(), folder.name in copies
+        where = "a finished copy is in the merge" if superseded else "`run` into DEST runs it"
         plan.skipped.append(f"{folder} ({state}; not copied: {where})")
 
 
