@@ -13,6 +13,9 @@ A cell is
 
 Run folders on disk that the folder's current suite.json does not list (from an earlier version of
 the suite: see `suite-history/`) are listed apart, as `not in suite`.
+
+Below the table: `complete: M of M cells`, or `partial: N of M cells` with the cells not finished
+grouped per method × task (`benchmark.completeness`), each with its state.
 """
 
 from __future__ import annotations
@@ -26,7 +29,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from benchmark.completeness import CellProgress, completeness, pending_groups, state_text
 from benchmark.store import RunFolder, SuiteRecord, SuiteRecordError, read_json
+from benchmark.variants import BASE_VARIANT
 
 RUNNING_WINDOW_S = 120.0
 """A run folder written to within this many seconds counts as running."""
@@ -57,6 +62,14 @@ class CellStatus:
     """Return of the last evaluation on disk (the final score of a done run)."""
     final_success: float | None = None
     in_suite: bool = True
+    state: str = ""
+    """The status in words: finished, not started, interrupted at step S, failed: reason."""
+
+    def progress(self) -> CellProgress:
+        """The cell as `benchmark.completeness` groups it."""
+        variant = self.variant or BASE_VARIANT
+        method = self.algorithm if variant == BASE_VARIANT else f"{self.algorithm}:{variant}"
+        return CellProgress(method, self.task, self.seed, self.folder, self.state)
 
 
 def read_suite_record(results: Path) -> SuiteRecord:
@@ -104,7 +117,7 @@ def _newest_write(folder: Path) -> float:
 def cell_status(folder: Path, now: float | None = None) -> CellStatus:
     """The status of one run folder (which need not exist)."""
     run = RunFolder(folder)
-    out = CellStatus(folder.name, "missing")
+    out = CellStatus(folder.name, "missing", state=state_text("missing", None))
     if not folder.is_dir():
         return out
     try:  # as much as config.yaml tells, whatever its layout
@@ -137,6 +150,7 @@ def cell_status(folder: Path, now: float | None = None) -> CellStatus:
     elif run.checkpoint.exists() or last is not None:
         age = (now if now is not None else time.time()) - _newest_write(folder)
         out.status = "running" if age <= RUNNING_WINDOW_S else "interrupted"
+    out.state = state_text(out.status, out.last_step, out.reason)
     return out
 
 
@@ -199,7 +213,24 @@ def format_table(cells: list[CellStatus]) -> str:
     modified = sum(1 for c in cells if c.modified)
     if modified:
         summary += f"; {modified} finished runs modified since (run --rerun-modified reruns them)"
-    return "\n".join([*(line.rstrip() for line in lines), summary])
+    return "\n".join([*(line.rstrip() for line in lines), summary, *format_completeness(cells)])
+
+
+def format_completeness(cells: list[CellStatus]) -> list[str]:
+    """`complete: M of M cells`, or `partial: N of M cells` and the cells not finished.
+
+    Args:
+        cells: the cells, those not in the suite among them (left out here).
+
+    Returns:
+        The lines: the completeness, then per method × task its finished seeds and each cell
+        not finished with its state and folder.
+    """
+    planned = [c.progress() for c in cells if c.in_suite]
+    groups = pending_groups(planned)
+    lines = [completeness(planned) + (" (not finished, per method × task:)" if groups else "")]
+    lines += [f"  {g.method} on {g.task}: {g.seeds()}: {g.cells()}" for g in groups]
+    return lines
 
 
 def add_status_command(subparsers: Any) -> argparse.ArgumentParser:

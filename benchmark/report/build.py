@@ -9,11 +9,13 @@ give byte-identical tables and Markdown (and, on the same matplotlib, identical 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from benchmark.report import aggregates as agg
 from benchmark.report.aggregates import Interval
@@ -127,6 +129,26 @@ def _unlisted_runs(source: Path, results: Results) -> list[str]:
     )
 
 
+def _cells_record(context: ReportContext) -> dict[str, Any]:
+    """source.json's `cells`: complete or partial, the counts and every cell not finished.
+
+    Args:
+        context: the scored results.
+
+    Returns:
+        `{"completeness": "partial: N of M cells", "complete": bool, "finished": N,
+        "planned": M, "not_finished": [{folder, method, task, seed, state}, ...]}`.
+    """
+    cells = context.progress
+    return {
+        "completeness": context.completeness(),
+        "complete": context.complete,
+        "finished": sum(c.finished for c in cells),
+        "planned": len(cells),
+        "not_finished": [dataclasses.asdict(c) for c in cells if not c.finished],
+    }
+
+
 def _write(
     out_dir: Path, title: str, sections: Sequence[Section]
 ) -> tuple[list[Path], dict[str, DataTable]]:
@@ -158,7 +180,9 @@ def generate_report(
     it was built from in source.json, with the run folders on disk that suite.json does not list
     (earlier versions of the suite: not scored, and named so in its Provenance section, beside the
     last `benchmark verify` audit of RESULTS/verify.json if there is one); a default out that
-    holds the report of another results folder is refused (ResultsError: pass `out`)."""
+    holds the report of another results folder is refused (ResultsError: pass `out`). source.json
+    also says whether the suite is complete (`cells`: `partial: N of M cells` and every cell not
+    finished, with its state); a partial suite's title says so too."""
     start = time.perf_counter()
     options = options or ReportOptions()
     results = load_results(results_dir, options.lookup)
@@ -169,15 +193,17 @@ def generate_report(
     (out_dir / "tables").mkdir(parents=True, exist_ok=True)
     context = ReportContext.create(results, options, unlisted)
     sections, headline = report_sections(context)
-    figures, tables = _write(out_dir, f"Report: suite {results.name}", sections)
-    atomic_write_text(
-        out_dir / "source.json",
-        json.dumps(
-            {"results": str(source), "suite": results.name, "runs_not_in_suite": unlisted},
-            indent=2,
-        )
-        + "\n",
-    )
+    title = f"Report: suite {results.name}"
+    if not context.complete:
+        title += f" ({context.completeness()})"
+    figures, tables = _write(out_dir, title, sections)
+    record = {
+        "results": str(source),
+        "suite": results.name,
+        "runs_not_in_suite": unlisted,
+        "cells": _cells_record(context),
+    }
+    atomic_write_text(out_dir / "source.json", json.dumps(record, indent=2) + "\n")
     return ReportOutput(
         out=out_dir,
         index=out_dir / "index.html",

@@ -88,7 +88,9 @@ def run_report_command(args: argparse.Namespace) -> int:
     )
     import json
 
-    unlisted = json.loads((output.out / "source.json").read_text()).get("runs_not_in_suite", [])
+    record = json.loads((output.out / "source.json").read_text())
+    print(f"  {record['cells']['completeness']}")
+    unlisted = record.get("runs_not_in_suite", [])
     if unlisted:
         print(
             f"  not scored: {len(unlisted)} run folders on disk that suite.json does not list "

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from benchmark.completeness import CellProgress, completeness
 from benchmark.report import aggregates as agg
 from benchmark.report import figures as fig
 from benchmark.report.load import CellRecord, Results, VariantInfo
@@ -60,6 +61,8 @@ class ReportContext:
     on every normalised task."""
     notes: tuple[str, ...]
     """What the scores leave out, and why (the Provenance section lists them)."""
+    progress: tuple[CellProgress, ...]
+    """Every planned cell's state, in the order of suite.json's cells."""
 
     @classmethod
     def create(
@@ -105,7 +108,24 @@ class ReportContext:
             colors=fig.method_colors(main),
             matrices=matrices,
             notes=(*_short_run_notes(scores, rule), *_raw_task_notes(raw), *matrix_notes),
+            progress=tuple(c.progress() for c in results.cells),
         )
+
+    @property
+    def complete(self) -> bool:
+        """Whether every planned cell has finished."""
+        return all(c.finished for c in self.progress)
+
+    def completeness(self) -> str:
+        """`complete: M of M cells` or `partial: N of M cells`."""
+        return completeness(self.progress)
+
+    def planned(self, method: str, task: str = "") -> int:
+        """The seeds the suite plans for the method on the task (without a task: the most on
+        any normalised task, what its aggregates would have with every cell finished)."""
+        if task:
+            return len(self.cells(method, task))
+        return max((len(self.cells(method, t)) for t in self.normalised), default=0)
 
     def runs(self, method: str, task: str) -> list[RunScore]:
         """The method's finished runs on the task, in seed order (empty if none)."""

@@ -74,11 +74,13 @@ def sample_efficiency(
     path: Path,
     title: str = "Sample efficiency: mean over runs, shaded 95% bootstrap CI",
     workers: Mapping[str, int] | None = None,
+    notes: Mapping[str, str] | None = None,
 ) -> Path:
     """A panel per task: each method's mean score against env steps, 95% CI band, references.
 
     `workers` (task → the reference's worker count): such a panel gets a second x axis on top
-    in env steps per worker (total / workers), the axis the reference's own curves use."""
+    in env steps per worker (total / workers), the axis the reference's own curves use. `notes`
+    (task → text): written in the panel's top left corner (its partial and missing methods)."""
     tasks = list(curves)
     ncols = min(3, len(tasks))
     nrows = math.ceil(len(tasks) / ncols)
@@ -102,6 +104,9 @@ def sample_efficiency(
                 if ref.env_steps is not None:
                     ax.plot([ref.env_steps], [ref.value], marker="o", color="0.25", ms=4)
             ax.set_title(task, fontsize=10)
+            note = (notes or {}).get(task)
+            if note:
+                ax.text(0.01, 0.99, note, transform=ax.transAxes, ha="left", va="top", fontsize=7)
             ax.set_xlabel("env steps")
             ax.set_ylabel(ylabels.get(task, "score"))
             ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4))

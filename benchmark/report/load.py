@@ -7,7 +7,8 @@ Every cell `suite.json` lists gets a status, so that the report can name what it
 - `unfinished`: the folder exists but has neither (an interrupted or still-running run);
 - `missing`: no folder at all (never started, or deleted).
 
-Only `done` runs enter scores and aggregates; the others are listed in the provenance section.
+Only `done` runs enter scores and aggregates; the others are listed in the summary, grouped per
+method × task with their state (`CellRecord.progress`), and in the provenance section.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 import pandas as pd
 import yaml
 
+from benchmark.completeness import CellProgress, state_text
 from benchmark.store import (
     NotARun,
     RunFolder,
@@ -109,6 +111,9 @@ class CellRecord:
     """1/0 per training episode; NaN where the env reports no success."""
     episode_problem: str = ""
     """Why episodes.csv could not be read, if it could not (the run is scored without it)."""
+    unreadable: bool = False
+    """Its files cannot be used (unreadable, or done.json without evaluations): `reason` says
+    why; the run is not scored."""
 
     @property
     def method(self) -> str:
@@ -123,6 +128,15 @@ class CellRecord:
     def budget(self) -> int | None:
         value = self.config.get("budget")
         return int(value) if value is not None else None
+
+    def progress(self) -> CellProgress:
+        """The cell as `benchmark.completeness` groups it, with its state in words."""
+        state = (
+            f"unreadable: {self.reason}"
+            if self.unreadable
+            else state_text(self.status, self.last_step, self.reason)
+        )
+        return CellProgress(self.method, self.task, self.seed, self.folder, state)
 
 
 def method_label(algorithm: str, variant: str) -> str:
@@ -222,6 +236,7 @@ def _load_cell(results: Path, entry: SuiteCell) -> CellRecord:
         return cell
     problems = _read_run_files(run, cell)
     cell.status, cell.reason = _run_status(run, cell)
+    cell.unreadable = bool(problems) or (run.done.exists() and cell.status != "done")
     if problems:
         cell.reason = "; ".join([cell.reason, *problems]) if cell.reason else "; ".join(problems)
         if cell.status == "done":

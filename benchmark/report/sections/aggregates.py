@@ -15,7 +15,8 @@ from benchmark.report import aggregates as agg
 from benchmark.report import figures as fig
 from benchmark.report.aggregates import Interval
 from benchmark.report.context import ReportContext
-from benchmark.report.render import FigureBlock, Heading, Paragraph, Table
+from benchmark.report.partial import AGGREGATE_POLICY, aggregate_mark, pair_mark
+from benchmark.report.render import Block, FigureBlock, Heading, Paragraph, Table
 from benchmark.report.section import PendingFigure, Section, joined
 from benchmark.report.tables import (
     DataTable,
@@ -74,23 +75,35 @@ def _aggregate_scores(context: ReportContext, intervals: Intervals) -> Section:
     rows = []
     for method, metrics in intervals.items():
         shape = context.matrices[method].shape
+        planned = context.planned(method)
         for metric, interval in metrics.items():
-            rows.append((method, metric, *interval_values(interval), shape[0], shape[1]))
+            rows.append((method, metric, *interval_values(interval), shape[0], shape[1], planned))
     table = DataTable(
         "aggregates",
-        ("method", "metric", *interval_columns("estimate"), "runs_per_task", "tasks"),
+        (
+            "method",
+            "metric",
+            *interval_columns("estimate"),
+            "runs_per_task",
+            "tasks",
+            "seeds_planned",
+        ),
         rows_of(rows),
     )
     options = context.options
     shown_rows = [
         (
             m,
-            "{} × {}".format(*context.matrices[m].shape),
+            "{} × {}".format(*context.matrices[m].shape) + aggregate_mark(context, m),
             *(shown_interval(intervals[m][k]) for k in agg.AGGREGATE_METRICS),
         )
         for m in intervals
     ]
-    blocks = (
+    shown_rows += [
+        (m, _missing_text(context, m), *("–" for _ in agg.AGGREGATE_METRICS))
+        for m in _left_out(context)
+    ]
+    blocks: tuple[Block, ...] = (
         Paragraph(
             f"Over the {len(context.normalised)} normalised tasks ("
             + ", ".join(context.normalised)
@@ -106,10 +119,39 @@ def _aggregate_scores(context: ReportContext, intervals: Intervals) -> Section:
             "Aggregate scores [95% CI]",
             "tables/aggregates.csv",
         ),
+        *((Paragraph(AGGREGATE_POLICY),) if _partial(context) else ()),
         FigureBlock("figures/aggregates.png", "Aggregate metrics with 95% CIs"),
     )
-    draw = functools.partial(fig.aggregate_plot, intervals, context.colors)
+    labels = _labels(context)
+    draw = functools.partial(
+        fig.aggregate_plot,
+        {labels[m]: metrics for m, metrics in intervals.items()},
+        {labels[m]: color for m, color in context.colors.items()},
+    )
     return Section(blocks, (table,), (PendingFigure("aggregates.png", draw),))
+
+
+def _labels(context: ReportContext) -> dict[str, str]:
+    """Each main method's name in the figures: marked where its aggregate is partial."""
+    return {
+        m: m + (aggregate_mark(context, m) if m in context.matrices else "") for m in context.main
+    }
+
+
+def _left_out(context: ReportContext) -> list[str]:
+    """The main methods without a finished run on some normalised task (no aggregate)."""
+    return [m for m in context.main if m not in context.matrices]
+
+
+def _missing_text(context: ReportContext, method: str) -> str:
+    """Why a method has no aggregate: the normalised tasks it has no finished run on."""
+    tasks = [t for t in context.normalised if not context.runs(method, t)]
+    return f"missing (0/{context.planned(method)} seeds on {', '.join(tasks)})"
+
+
+def _partial(context: ReportContext) -> bool:
+    """Whether some main method's aggregate is partial or missing."""
+    return bool(_left_out(context)) or any(aggregate_mark(context, m) for m in context.matrices)
 
 
 def _profiles(context: ReportContext) -> Section:
@@ -134,7 +176,13 @@ def _profiles(context: ReportContext) -> Section:
         "Performance profiles: the fraction of all runs (all normalised tasks) scoring "
         f"above τ, with stratified bootstrap 95% bands ({reps} replicates)",
     )
-    draw = functools.partial(fig.profile_plot, taus, profiles, context.colors)
+    labels = _labels(context)
+    draw = functools.partial(
+        fig.profile_plot,
+        taus,
+        {labels[m]: profile for m, profile in profiles.items()},
+        {labels[m]: color for m, color in context.colors.items()},
+    )
     return Section((block,), (table,), (PendingFigure("performance_profiles.png", draw),))
 
 
@@ -159,10 +207,11 @@ def _improvements(context: ReportContext, intervals: Intervals) -> Section:
         )
         for x, y in itertools.combinations(methods, 2)
     ]
+    runs = {m: context.matrices[m].shape[0] for m in methods}
     table = DataTable(
         "probability_of_improvement",
-        ("x", "y", *interval_columns("p_x_better")),
-        rows_of([(x, y, *interval_values(p)) for x, y, p in pairs]),
+        ("x", "y", *interval_columns("p_x_better"), "runs_x", "runs_y"),
+        rows_of([(x, y, *interval_values(p), runs[x], runs[y]) for x, y, p in pairs]),
     )
     blocks = (
         Paragraph(
@@ -173,11 +222,16 @@ def _improvements(context: ReportContext, intervals: Intervals) -> Section:
         ),
         Table(
             ("X", "Y", "P(X > Y) [95% CI]"),
-            text_rows([(x, y, shown_interval(p)) for x, y, p in pairs]),
+            text_rows([(x, y, shown_interval(p) + pair_mark(context, x, y)) for x, y, p in pairs]),
             "Probability of improvement",
             "tables/probability_of_improvement.csv",
         ),
         FigureBlock("figures/probability_of_improvement.png", "Probability of improvement"),
     )
-    draw = functools.partial(fig.improvement_plot, pairs, context.colors)
+    labels = _labels(context)
+    draw = functools.partial(
+        fig.improvement_plot,
+        [(labels[x], labels[y], p) for x, y, p in pairs],
+        {labels[m]: color for m, color in context.colors.items()},
+    )
     return Section(blocks, (table,), (PendingFigure("probability_of_improvement.png", draw),))

@@ -13,8 +13,9 @@ from benchmark.report import figures as fig
 from benchmark.report.aggregates import Interval
 from benchmark.report.context import ReportContext
 from benchmark.report.estimates import task_interval
+from benchmark.report.partial import CURVE_NOTE, PARTIAL_NOTE, curve_notes, shown_seeds
 from benchmark.report.published import reference_lines
-from benchmark.report.render import FigureBlock, Heading, Paragraph, Table
+from benchmark.report.render import Block, FigureBlock, Heading, Paragraph, Table
 from benchmark.report.scores import eval_scores
 from benchmark.report.section import PendingFigure, Section
 from benchmark.report.tables import (
@@ -22,7 +23,6 @@ from benchmark.report.tables import (
     Value,
     interval_columns,
     interval_values,
-    shown_interval,
     text_rows,
 )
 
@@ -78,7 +78,7 @@ class FinalScoreRow:
         return (
             self.method,
             self.task + ("" if self.normalised else " (raw return)"),
-            shown_interval(self.mean),
+            shown_seeds(self.mean, self.runs, self.cells),
             f"{self.runs}/{self.cells}",
             not_done or "–",
         )
@@ -119,7 +119,7 @@ def final_scores(context: ReportContext) -> Section:
     """
     rows = _final_score_rows(context)
     table = DataTable("final_scores", FINAL_SCORE_COLUMNS, tuple(row.values() for row in rows))
-    blocks = (
+    blocks: tuple[Block, ...] = (
         Heading("Final scores per task"),
         Paragraph(
             f"Final score of a run: {context.rule.describe()}. Mean over runs with a percentile "
@@ -133,6 +133,7 @@ def final_scores(context: ReportContext) -> Section:
             "Final score per method × task",
             "tables/final_scores.csv",
         ),
+        *((Paragraph(PARTIAL_NOTE),) if any(r.runs < r.cells for r in rows) else ()),
     )
     return Section(blocks, (table,))
 
@@ -180,12 +181,14 @@ def sample_efficiency(context: ReportContext) -> Section:
             if curve is not None:
                 curves[task][method] = curve
     tasks = context.results.tasks
+    notes = curve_notes(context, curves)
     draw = functools.partial(
         fig.sample_efficiency,
         curves,
         {t: reference_lines(tasks[t], "eval") for t in context.tasks},
         {t: context.ylabel(t) for t in context.tasks},
         context.colors,
+        notes=notes,
     )
     extra = (
         " Sweep points are left out here (see the sweep section)."
@@ -196,6 +199,6 @@ def sample_efficiency(context: ReportContext) -> Section:
         "figures/sample_efficiency.png",
         "Score at each evaluation, mean over finished runs with a 95% bootstrap band; "
         "grey lines: published numbers of evaluations (a dot where the source gives the "
-        "env steps)." + extra,
+        "env steps)." + extra + (CURVE_NOTE if notes else ""),
     )
     return Section((block,), figures=(PendingFigure("sample_efficiency.png", draw),))

@@ -31,6 +31,7 @@ CELL_COLUMNS = (
     "budget",
     "final_score",
     "reason",
+    "state",
 )
 
 
@@ -50,6 +51,8 @@ class CellRow:
     final_score: float | None
     """None unless the run finished."""
     reason: str
+    state: str
+    """`finished`, `not started`, `interrupted at step S`, `failed: reason`, ..."""
 
     def values(self) -> tuple[Value, ...]:
         """The row of tables/cells.csv (CELL_COLUMNS)."""
@@ -65,6 +68,7 @@ class CellRow:
             self.budget,
             self.final_score,
             self.reason,
+            self.state,
         )
 
     def shown(self) -> tuple[str, ...]:
@@ -253,8 +257,9 @@ def _cells(context: ReportContext) -> Section:
             budget=c.budget,
             final_score=score_of.get(c.folder),
             reason=c.reason,
+            state=progress.state,
         )
-        for c in context.results.cells
+        for c, progress in zip(context.results.cells, context.progress, strict=True)
     ]
     table = DataTable("cells", CELL_COLUMNS, tuple(r.values() for r in rows))
     block = Table(

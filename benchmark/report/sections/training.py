@@ -8,6 +8,7 @@ import functools
 from benchmark.report import figures as fig
 from benchmark.report.context import ReportContext
 from benchmark.report.estimates import TRAINING_BINS, TrainingCurve, training_curve
+from benchmark.report.partial import CURVE_NOTE, curve_notes
 from benchmark.report.published import reference_lines
 from benchmark.report.render import FigureBlock
 from benchmark.report.section import PendingFigure, Section
@@ -96,6 +97,7 @@ def training_curves(context: ReportContext) -> Section:
         tuple(rows),
     )
     tasks = context.results.tasks
+    panel_notes = curve_notes(context, curves)
     draw = functools.partial(
         fig.sample_efficiency,
         curves,
@@ -105,6 +107,9 @@ def training_curves(context: ReportContext) -> Section:
         title="Training episodes: mean over runs of each run's binned mean, shaded 95% "
         "bootstrap CI",
         workers=_reference_workers(context, list(curves)),
+        notes=panel_notes,
     )
-    block = FigureBlock("figures/training_returns.png", CAPTION)
+    block = FigureBlock(
+        "figures/training_returns.png", CAPTION + (CURVE_NOTE if panel_notes else "")
+    )
     return Section((block,), (table,), (PendingFigure("training_returns.png", draw),), notes)

@@ -10,12 +10,14 @@ from typing import Any
 
 import numpy as np
 
+from benchmark.completeness import PARTIAL_MARK, seeds_mark
 from benchmark.report import aggregates as agg
 from benchmark.report import figures as fig
 from benchmark.report.aggregates import Interval
 from benchmark.report.context import ReportContext
 from benchmark.report.estimates import task_interval
 from benchmark.report.load import method_label
+from benchmark.report.partial import PARTIAL_NOTE, pair_mark, shown_seeds
 from benchmark.report.render import Block, FigureBlock, Heading, Paragraph, Table
 from benchmark.report.section import PendingFigure, Section, joined
 from benchmark.report.tables import (
@@ -29,6 +31,12 @@ from benchmark.report.tables import (
 from benchmark.variants import BASE_VARIANT
 
 ACROSS_TASKS = "all normalised tasks"
+
+ABLATION_PARTIAL_NOTE = (
+    f"{PARTIAL_MARK}: a comparison of groups with unequal or partial seeds (the variant's count, "
+    "then the base's: runs per task across tasks, finished/planned seeds on one task); it may "
+    "change as the suite finishes."
+)
 
 
 def _value_text(value: Any) -> str:
@@ -71,6 +79,8 @@ class AblationRow:
     """Difference of the IQMs (across tasks only)."""
     improvement: Interval | None = None
     """P(variant > base) (across tasks only)."""
+    mark: str = ""
+    """` †3 vs 2 runs per task` where the two have unequal runs or fewer than planned."""
 
     def values(self) -> list[tuple[Value, ...]]:
         """Its rows of tables/ablation.csv (ABLATION_COLUMNS): one per metric."""
@@ -90,9 +100,9 @@ class AblationRow:
             self.base,
             self.overrides,
             self.tasks,
-            shown_interval(self.iqm),
-            shown_interval(self.mean),
-            shown_interval(self.improvement),
+            shown_interval(self.iqm) + (self.mark if self.iqm is not None else ""),
+            shown_interval(self.mean) + self.mark,
+            shown_interval(self.improvement) + (self.mark if self.improvement is not None else ""),
         )
 
 
@@ -116,6 +126,7 @@ def _across_tasks(context: ReportContext, method: str, base: str, overrides: str
         y.shape[0],
         iqm=diffs["IQM"],
         improvement=poi,
+        mark=pair_mark(context, method, base),
     )
 
 
@@ -133,8 +144,27 @@ def _per_task(context: ReportContext, method: str, base: str, overrides: str) ->
             context.seed("ablation", method, task),
             context.options.task_reps,
         )
-        rows.append(AblationRow(method, base, overrides, task, interval, len(x), len(y)))
+        mark = _task_pair_mark(context, (method, len(x)), (base, len(y)), task)
+        rows.append(AblationRow(method, base, overrides, task, interval, len(x), len(y), mark=mark))
     return rows
+
+
+def _task_pair_mark(
+    context: ReportContext, x: tuple[str, int], y: tuple[str, int], task: str
+) -> str:
+    """` †2/3 vs 3/3 seeds` where either of two methods' runs on a task is partial.
+
+    Args:
+        context: the scored results.
+        x: a method and its finished runs on the task.
+        y: the other.
+        task: the task.
+    """
+    (mx, nx), (my, ny) = x, y
+    px, py = context.planned(mx, task), context.planned(my, task)
+    if nx >= px and ny >= py:
+        return ""
+    return f" {PARTIAL_MARK}{nx}/{px} vs {ny}/{py} seeds"
 
 
 def _ablation_rows(
@@ -195,6 +225,7 @@ def ablations(context: ReportContext) -> Section:
             "Ablations: variant − base [95% CI]",
             "tables/ablation.csv",
         ),
+        *([Paragraph(ABLATION_PARTIAL_NOTE)] if any(r.mark for r in rows) else []),
     ]
     plotted = [(r.variant, {"IQM": r.iqm, "Mean": r.mean}) for r in rows if r.iqm is not None]
     if not plotted:
@@ -231,6 +262,15 @@ class SweepEntry:
     """Mean over the normalised tasks (None where there are none or one has no run)."""
     overall_runs: int
     """The fewest finished runs of any normalised task."""
+    planned: int = 0
+    """The seeds the suite plans per task."""
+
+    @property
+    def partial(self) -> bool:
+        """Whether some task has fewer finished runs than planned."""
+        return any(self.runs.get(t, 0) < self.planned for t in self.runs) or (
+            self.overall is not None and self.overall_runs < self.planned
+        )
 
     def values_rows(self, keys: Iterable[str]) -> list[tuple[Value, ...]]:
         """Its rows of tables/sweep.csv: one per task, then the mean over tasks.
@@ -259,8 +299,16 @@ class SweepEntry:
             with_overall: whether the table has the mean over tasks (more than one normalised).
         """
         point = "base" if self.is_base else _overrides_text(self.values, keys)
-        row = (point, *(shown_interval(self.per_task.get(t)) for t in tasks))
-        return (*row, shown_interval(self.overall)) if with_overall else row
+        row = (
+            point,
+            *(shown_seeds(self.per_task.get(t), self.runs.get(t, 0), self.planned) for t in tasks),
+        )
+        if not with_overall:
+            return row
+        overall = shown_interval(self.overall)
+        if self.overall is not None:
+            overall += seeds_mark(self.overall_runs, self.planned)
+        return (*row, overall)
 
 
 @dataclass(frozen=True)
@@ -300,6 +348,7 @@ def _sweep_entry(
         runs=runs,
         overall=overall,
         overall_runs=min(len(c) for c in columns) if overall is not None else 0,
+        planned=max((context.planned(method, t) for t in context.tasks), default=0),
     )
 
 
@@ -369,6 +418,7 @@ def _sweep_section(context: ReportContext, group: SweepGroup) -> Section:
             f"Sweep {group.name}: final score [95% CI]",
             "tables/sweep.csv",
         ),
+        *([Paragraph(PARTIAL_NOTE)] if any(e.partial for e in group.entries) else []),
     ]
     figure = _sweep_figure(context, group)
     if figure is None:
