@@ -374,7 +374,14 @@ def _stamp() -> str:
 
 
 def summary_lines(plan: MergePlan) -> list[str]:
-    """What a merge did, a line each, then the counts."""
+    """What a merge did, for its output.
+
+    Args:
+        plan: the applied plan.
+
+    Returns:
+        A line per run copied, run skipped and note, then one of counts.
+    """
     lines = [f"copied   {folder}" for folder in plan.runs]
     lines += [f"skipped  {line}" for line in plan.skipped]
     lines += [f"note: {note}" for note in plan.notes]
@@ -386,6 +393,14 @@ def summary_lines(plan: MergePlan) -> list[str]:
 
 
 def add_merge_command(subparsers: Any) -> argparse.ArgumentParser:
+    """Add `merge SRC... --into DEST` to the CLI.
+
+    Args:
+        subparsers: the CLI's subcommands (`argparse` subparsers).
+
+    Returns:
+        The command's parser.
+    """
     command = subparsers.add_parser(
         "merge",
         help="merge results folders of one suite (e.g. the shards of run --shard K/N)",
@@ -409,6 +424,14 @@ def add_merge_command(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def run_merge_command(args: argparse.Namespace) -> int:
+    """Merge `args.sources` into `args.dest` and print what was done.
+
+    Args:
+        args: the parsed `merge` arguments.
+
+    Returns:
+        0 when merged, 2 when refused (nothing written), 1 when DEST could not be written.
+    """
     try:
         plan = plan_merge(args.sources, args.dest)
     except MergeRefused as error:
