@@ -1,15 +1,19 @@
 """The artifacts a launch's cells need, named by content hash before any cell runs.
 
     plan = plan_artifacts(expand(suite), ArtifactStore("artifacts"))
-    for artifact in plan.missing():
-        build_artifact(artifact, store)      # what the launcher does first, each once
+    for model in plan.importable(results):
+        import_carried(store, model.path, results)   # what the launcher does first
+    for artifact in plan.missing(results):
+        build_artifact(artifact, store)              # then this, each once
 
 A skill-based cell needs a skill model, trained on a demonstration dataset of its task's data
 family. The plan names each distinct dataset (family, episodes, seed, noise) and each distinct skill
 model (dataset + `SkillConfig`) by the folder the artifact store keeps it in (the hashes of
 `DataFamily.dataset_key` and `benchmark.skills.skill_key`), with the cells that need it. The
 launchers build the missing ones before the cells, the cost model prices them, and the runner
-loads the one its cell was planned with.
+loads the one its cell was planned with. A skill model the results folder carries (a copy in
+`<results>/skills/<hash>/`, `benchmark.results_skills`) is imported, not trained, and a dataset
+all of whose skill models exist or are carried is not collected.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from algorithms.skills.config import SkillConfig, SkillSelection
 from benchmark.artifacts import MANIFEST, ArtifactStore
 from benchmark.datasets.artifact import DATASETS_KIND, dataset_artifact, dataset_key
 from benchmark.resolved import ResolvedRun
+from benchmark.results_skills import is_carried
 from benchmark.skills import SKILLS_KIND, build_skills, skill_key
 from benchmark.tasks import TaskSpec, get_task
 
@@ -88,9 +93,54 @@ class ArtifactPlan:
     skill_models: Mapping[str, PlannedSkillModel]
     """Per cell folder name: the skill model it loads (cells without skills are absent)."""
 
-    def missing(self) -> list[PlannedArtifact]:
-        """The artifacts not built yet (no manifest), in build order."""
-        return [a for a in self.artifacts if not (a.path / MANIFEST).exists()]
+    def importable(self, results: Path | None) -> list[PlannedSkillModel]:
+        """The skill models the store lacks and the results folder carries a copy of.
+
+        Args:
+            results: the results folder (None: none, so nothing is importable).
+
+        Returns:
+            Those models, in plan order.
+        """
+        return [
+            a
+            for a in self.artifacts
+            if isinstance(a, PlannedSkillModel) and not _exists(a) and is_carried(results, a.hash)
+        ]
+
+    def missing(self, results: Path | None = None) -> list[PlannedArtifact]:
+        """The artifacts to build, in build order: those the store lacks (no manifest), less
+        the skill models the results folder carries (they are imported) and the datasets all of
+        whose skill models are in the store or carried (nothing is left to train on them).
+
+        Args:
+            results: the results folder whose carried skill models count (None: none).
+
+        Returns:
+            The artifacts to build.
+        """
+        available = {
+            a.path
+            for a in self.artifacts
+            if isinstance(a, PlannedSkillModel) and (_exists(a) or is_carried(results, a.hash))
+        }
+        models_on: dict[Path, set[Path]] = defaultdict(set)
+        for a in self.artifacts:
+            if isinstance(a, PlannedSkillModel):
+                models_on[a.dataset.path].add(a.path)
+        missing = []
+        for a in self.artifacts:
+            if isinstance(a, PlannedSkillModel):
+                needed = a.path not in available
+            else:  # a dataset: only to train the models on it that are not available
+                needed = not models_on[a.path] <= available
+            if needed and not _exists(a):
+                missing.append(a)
+        return missing
+
+
+def _exists(artifact: PlannedArtifact) -> bool:
+    return (artifact.path / MANIFEST).exists()
 
 
 def skill_selection(task: TaskSpec, config: AlgorithmConfig) -> SkillSelection:

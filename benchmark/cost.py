@@ -755,6 +755,8 @@ class Build:
     path: Path
     what: str
     exists: bool
+    """Whether it needs no build: it is in the store, or (a skill model) the results folder
+    carries it, or (a dataset) every skill model on it is in the store or carried."""
     family: str
     skill_config: Any
     """The `SkillConfig` (of the skill model, or of the first skill model needing the dataset)."""
@@ -769,20 +771,26 @@ class Build:
         return self.path.name
 
 
-def required_builds(cells: Sequence[ResolvedRun], store: ArtifactStore) -> list[Build]:
+def required_builds(
+    cells: Sequence[ResolvedRun], store: ArtifactStore, results: Path | None = None
+) -> list[Build]:
     """The datasets and skill models the cells need, in the order cells first need them: the
     launch's artifact plan (`benchmark.artifact_plan`), with what pricing each build takes.
 
     Args:
         cells: the cells to run.
         store: the artifact store the runs take artifacts from.
+        results: the results folder, whose carried skill models are imported, not built (None:
+            none).
 
     Returns:
-        One `Build` per artifact, with how many of the cells need it and whether it exists.
+        One `Build` per artifact, with how many of the cells need it and whether it needs no
+        build (`ArtifactPlan.missing`).
     """
     from benchmark.artifact_plan import PlannedSkillModel, plan_artifacts
 
     plan = plan_artifacts(cells, store)
+    to_build = {a.path for a in plan.missing(results)}
     first_model: dict[Path, PlannedSkillModel] = {}
     for model in plan.skill_models.values():
         first_model.setdefault(model.dataset.path, model)
@@ -800,7 +808,7 @@ def required_builds(cells: Sequence[ResolvedRun], store: ArtifactStore) -> list[
                 artifact.kind,
                 artifact.path,
                 artifact.what,
-                (artifact.path / MANIFEST).exists(),
+                artifact.path not in to_build,
                 family=model.family,
                 skill_config=model.config,
                 dataset=model.dataset.path,
@@ -1271,7 +1279,7 @@ def estimate_suite(
     workers = max(1, min(workers, len(todo) or 1))
     share = measure_core_share(workers) if probe else min(1.0, (os.cpu_count() or 1) / workers)
     measured = finished_run_seconds(results_folders(results)) if todo else {}
-    builds = required_builds(todo, store) if todo else []
+    builds = required_builds(todo, store, results) if todo else []
 
     rates = _Rates(store, probe)
     cell_rates = _need_cell_rates(todo, measured, rates)

@@ -3,7 +3,9 @@
 The runner knows nothing about any one algorithm. It builds the task's envs and the algorithm from
 the resolved run, hooks evaluation, checkpoints and the training-episode log into the training
 env (see `benchmark.context`), and writes the run folder (`benchmark.store`). Launchers call
-`run_cell` in whatever process they like; it only needs the resolved run and a folder.
+`run_cell` in whatever process they like; it only needs the resolved run and a folder, whose
+parent is the results folder: a skill model a cell uses is copied there (`benchmark.results_skills`)
+and its hash and weight digests go into the run's provenance.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from benchmark.artifacts import MANIFEST, ArtifactStore, verify
 from benchmark.context import BudgetEnv, RunContext
 from benchmark.evaluation import evaluate
 from benchmark.resolved import ResolvedRun
+from benchmark.results_skills import carry, import_carried, weight_digests
 from benchmark.seeding import flushed_denormals, get_rng_states, seed_everything, set_rng_states
 from benchmark.store import (
     EPISODE_COLUMNS,
@@ -87,7 +90,8 @@ def run_cell(
 
     Args:
         resolved: the cell's resolved run.
-        folder: its run folder (created if need be; one holding another run is refused).
+        folder: its run folder (created if need be; one holding another run is refused), in
+            the results folder (its parent), which keeps a copy of the skill model it uses.
         progress: called with progress messages (`{"event": "progress", "steps": ...}`).
         should_stop: asked at every episode start; True checkpoints the run and stops it.
         options: how to run it (`RunOptions`).
@@ -164,6 +168,7 @@ class _Session:
         self.episode_log = EpisodeLog(run.episodes)
         self.finished_episode: dict[str, Any] | None = None  # the last episode's row, until reset
         self.episode_extras: dict[str, float] = {}  # what the algorithm annotated this episode
+        self.skill_model: dict[str, Any] | None = None  # its hash and weight digests, if any
 
     @property
     def steps(self) -> int:
@@ -245,7 +250,9 @@ class _Session:
 
     def _skill_model(self, task: TaskSpec, config: AlgorithmConfig, device: torch.device) -> Any:
         """The trained skill model an algorithm with `needs_skills` asked for: the planned
-        artifact, verified, then loaded (built first only where no launcher did)."""
+        artifact (imported from the results folder's copy where the store lacks it, built first
+        only where neither has it and no launcher built it), verified, copied into the results
+        folder (or checked against the copy there), then loaded."""
         from algorithms.skills.model import SkillModel
         from benchmark.artifact_plan import build_artifact, plan_skill_model, skill_selection
 
@@ -253,6 +260,8 @@ class _Session:
         assert task.data_family is not None
         store = ArtifactStore(self.artifacts)
         planned = plan_skill_model(task.data_family, selection, store)
+        results = self.run.path.parent
+        import_carried(store, planned.path, results)
         if not (planned.path / MANIFEST).exists():
             if not self.build_artifacts:
                 raise RuntimeError(
@@ -262,6 +271,8 @@ class _Session:
             build_artifact(planned.dataset, store)
             build_artifact(planned, store)
         verify(planned.path)
+        carry(planned.path, results)
+        self.skill_model = {"hash": planned.hash, "weights": weight_digests(planned.path)}
         return SkillModel.load(planned.path, device)
 
     # -- hooks called by the training env -----------------------------------------------------
@@ -390,7 +401,10 @@ class _Session:
                 "sessions": [],
             }
         )
-        record["sessions"].append({**session, "resumed_at_step": self.steps})
+        session = {**session, "resumed_at_step": self.steps}
+        if self.skill_model is not None:
+            session["skill_model"] = self.skill_model
+        record["sessions"].append(session)
         write_json(path, record)
 
     def _open_logs(self, purge_step: int | None, keep_episodes: int | None) -> None:

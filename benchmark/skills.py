@@ -39,6 +39,7 @@ from typing import Any
 import torch
 
 from algorithms.skills.config import SkillConfig
+from algorithms.skills.model import WEIGHTS_FILE
 from algorithms.skills.segments import SegmentData
 from algorithms.skills.training import train_skills
 from benchmark.artifacts import ArtifactStore, verify
@@ -51,6 +52,9 @@ SKILLS_KIND = "skills"
 SKILLS_FORMAT_VERSION = "2"
 """Part of every skill artifact's key; 2: the flow's `flow_coupling` (ReSkill's coupling, the
 new default) and the other fidelity fields were added, so no earlier model is reused."""
+WEIGHT_FILES = (WEIGHTS_FILE,)
+"""The files of a skill artifact that hold its weights (each run's provenance records their
+sha256, and a results folder's copy of the model must hold the same ones)."""
 CURVE_COLUMNS = (
     "epoch",
     "iterations",

@@ -3,20 +3,25 @@
     results/<suite>/
         suite.json         the suite last run into the folder and its cells (`SuiteRecord`)
         suite-history/     earlier, different suite.json files (`keep_in_history`)
+        skills/<hash>/     the skill models its runs used (`benchmark.results_skills`)
     results/<suite>/<run-dir>/
         config.yaml        the resolved run (`benchmark.resolved.ResolvedRun`): algorithm and full
                            config, task, seed, budget, eval
-        provenance.json    git SHA and dirty flag, versions, Python, platform, seeds, config hash
+        provenance.json    git SHA and dirty flag, versions, Python, platform, seeds, config hash,
+                           the skill model's hash and weight digests
         evals.csv          step,return,return_std,success,episode_length,wall_time (a row per eval)
         episodes.csv       step,episode,return,length,success[,extras] (a row per training episode)
         diagnostics.jsonl  training diagnostics, one JSON object per logged step
-        tb/                the same diagnostics as TensorBoard events (if tensorboard is installed)
-        checkpoint.pt      the latest resume point (self-verifying: a header with its sha256)
         failed.json        why the last attempt failed (removed when a retry succeeds)
         done.json          written last: the run is finished and is never rerun
+        scratch/           not part of the record (`.gitignore` leaves out every `scratch/`):
+          checkpoint.pt    the latest resume point (self-verifying: a header with its sha256)
+          tb/              the diagnostics as TensorBoard events (if tensorboard is installed)
 
-Nothing here knows about algorithms; the folder works on a shared filesystem (renames are atomic
-within a directory on POSIX filesystems, NFS included).
+Everything but `scratch/` is the record: committing a results folder commits exactly that, and a
+clone of it resumes the suite (with a fresh artifact store: the skill models come with it). Nothing
+here knows about algorithms; the folder works on a shared filesystem (renames are atomic within a
+directory on POSIX filesystems, NFS included).
 """
 
 from __future__ import annotations
@@ -47,6 +52,11 @@ EPISODE_COLUMNS = ("step", "episode", "return", "length", "success")
 CHECKPOINT_FORMAT = "skillbench-checkpoint/1"
 CHECKSUMMED = ("config.yaml", "provenance.json", "evals.csv", "episodes.csv")
 """The files of a finished run whose sha256 done.json records (`checksums`)."""
+SCRATCH = "scratch"
+"""A run folder's scratch: what resuming and watching a run need but its record does not (the
+checkpoint, TensorBoard events); the project's `.gitignore` leaves out every folder of this name."""
+LEGACY_CHECKPOINT = "checkpoint.pt"
+"""Where run folders written before `SCRATCH` keep their checkpoint (still resumed from)."""
 
 
 class CorruptCheckpoint(RuntimeError):
@@ -238,10 +248,18 @@ class RunFolder:
     evals = property(lambda self: self.path / "evals.csv")
     episodes = property(lambda self: self.path / "episodes.csv")
     diagnostics = property(lambda self: self.path / "diagnostics.jsonl")
-    tensorboard = property(lambda self: self.path / "tb")
-    checkpoint = property(lambda self: self.path / "checkpoint.pt")
     failed = property(lambda self: self.path / "failed.json")
     done = property(lambda self: self.path / "done.json")
+    scratch = property(lambda self: self.path / SCRATCH)
+    tensorboard = property(lambda self: self.path / SCRATCH / "tb")
+
+    @property
+    def checkpoint(self) -> Path:
+        """The latest resume point: `scratch/checkpoint.pt`, or the top-level checkpoint.pt of
+        a run folder written before the scratch folder while it has no other."""
+        current = self.scratch / "checkpoint.pt"
+        legacy = self.path / LEGACY_CHECKPOINT
+        return legacy if legacy.exists() and not current.exists() else current
 
     def is_done(self) -> bool:
         return self.done.exists()
@@ -296,8 +314,9 @@ class RunFolder:
         a checkpoint holding a large replay buffer never sits in memory twice."""
         import torch  # here, not at the top: listing and reporting need no torch
 
-        self.path.mkdir(parents=True, exist_ok=True)
-        fd, payload_tmp = tempfile.mkstemp(prefix=".payload.", dir=self.path)
+        target = self.scratch / "checkpoint.pt"
+        self.scratch.mkdir(parents=True, exist_ok=True)
+        fd, payload_tmp = tempfile.mkstemp(prefix=".payload.", dir=self.scratch)
         os.close(fd)
         try:
             torch.save(dict(state), payload_tmp)
@@ -307,20 +326,21 @@ class RunFolder:
                 "sha256": file_sha256(Path(payload_tmp)),
                 "bytes": os.path.getsize(payload_tmp),
             }
-            fd, final_tmp = _temp_file(self.checkpoint)
+            fd, final_tmp = _temp_file(target)
             try:
                 with os.fdopen(fd, "wb") as out, open(payload_tmp, "rb") as payload:
                     out.write(json.dumps(header).encode() + b"\n")
                     shutil.copyfileobj(payload, out, 1 << 20)
                     out.flush()
                     os.fsync(out.fileno())
-                os.replace(final_tmp, self.checkpoint)
+                os.replace(final_tmp, target)
             except BaseException:
                 if os.path.exists(final_tmp):
                     os.unlink(final_tmp)
                 raise
         finally:
             os.unlink(payload_tmp)
+        (self.path / LEGACY_CHECKPOINT).unlink(missing_ok=True)  # superseded: one resume point
 
     def load_checkpoint(self) -> dict[str, Any] | None:
         """The latest checkpoint (None if none); `CorruptCheckpoint` if it fails its hash."""

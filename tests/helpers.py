@@ -21,6 +21,7 @@ from algorithms.skills.model import SkillModel
 from benchmark.context import RunContext
 from benchmark.datasets.families import DataFamily
 from benchmark.datasets.format import Demonstrations
+from benchmark.store import RunFolder
 
 # ---- a small suite and its run folders ---------------------------------------------------
 
@@ -59,16 +60,22 @@ def episode_table(folder: Path) -> str:
     return (folder / "episodes.csv").read_text()
 
 
+def run_folders(results: Path) -> list[Path]:
+    """A results folder's run folders (those with a config.yaml: not `skills/`, the suite
+    history or anything else beside them), sorted by name."""
+    return sorted(p for p in results.iterdir() if (p / "config.yaml").is_file())
+
+
 def only_run(results: Path) -> Path:
     """The one run folder of a results folder."""
-    [folder] = [p for p in results.iterdir() if p.is_dir()]
+    [folder] = run_folders(results)
     return folder
 
 
 def checkpoint_step(folder: Path) -> int:
     """The step of a run folder's checkpoint (0 while it has none or it is being written)."""
     try:
-        header = (folder / "checkpoint.pt").open("rb").readline()
+        header = RunFolder(folder).checkpoint.open("rb").readline()
         return int(json.loads(header)["step"])
     except (OSError, ValueError, KeyError):
         return 0

@@ -32,6 +32,7 @@ from benchmark.__main__ import main
 from benchmark.provenance import numerics_platform
 from benchmark.report import ReportOptions, generate_report
 from benchmark.tasks.base import Reference, Score
+from tests.helpers import only_run
 from tests.synthetic_results import (
     SyntheticSuite,
     SyntheticTask,
@@ -179,7 +180,7 @@ def test_seeded_runs_and_skill_model_are_unchanged(write_suite, tmp_path):
         stores = ["--results", str(results), "--artifacts", str(artifacts)]
         code = main(["run", str(path), *stores, "--workers", "1"])
         assert code == 0
-        [run] = [p for p in results.iterdir() if p.is_dir()]
+        run = only_run(results)
         evals = (run / "evals.csv").read_text()
         check(f"runs/{algorithm}.evals.csv", without_columns(evals, {"wall_time"}))
         check(f"runs/{algorithm}.episodes.csv", (run / "episodes.csv").read_bytes())

@@ -37,6 +37,7 @@ from tests.helpers import (
     eval_table,
     hierarchical_suite,
     make_hierarchical,
+    run_folders,
     train_on_toy,
     untrained_reskill_skills,
 )
@@ -435,7 +436,7 @@ def test_end_to_end_each_algorithm_on_each_reskill_task(write_suite, tmp_path, a
     results = tmp_path / "results"
     args = ["--results", str(results), "--artifacts", str(artifacts), "--workers", "2"]
     assert main(["run", str(path), *args]) == 0
-    folders = sorted(p for p in results.iterdir() if p.is_dir())
+    folders = run_folders(results)
     assert len(folders) == len(FAMILY) * len(RESKILL_TASKS)
     for folder in folders:
         assert RunFolder(folder).is_done(), folder.name

@@ -14,7 +14,7 @@ import pytest
 
 from algorithms.registry import algorithm_names, get_algorithm
 from benchmark.__main__ import main
-from tests.helpers import TINY_RESKILL_SKILLS
+from tests.helpers import TINY_RESKILL_SKILLS, run_folders
 
 HIERARCHICAL = {
     "skills": {"preset": "reskill", "overrides": TINY_RESKILL_SKILLS},
@@ -52,7 +52,7 @@ def suite(name: str, task: str, budget: int) -> dict[str, Any]:
 def finished_rows(results: Path) -> dict[str, list[dict[str, str]]]:
     """Each run folder's evaluation rows, by algorithm name."""
     rows = {}
-    for run in results.iterdir():
+    for run in run_folders(results):
         if run.is_dir():
             assert (run / "done.json").exists(), f"{run.name} did not finish"
             with (run / "evals.csv").open() as f:

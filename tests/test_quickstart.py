@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 from benchmark.__main__ import main
+from tests.helpers import run_folders
 
 SUITE = Path(__file__).resolve().parent.parent / "suites" / "quickstart.yaml"
 ALGORITHMS = ("dsr", "reskill", "spirl", "sac")
@@ -46,7 +47,7 @@ def _run_and_report(tmp_path: Path, set_values: list[str]) -> tuple[Path, Path]:
 
 
 def _check(results: Path, report: Path, budget: int, interval: int) -> None:
-    folders = {p.name.split("-")[0]: p for p in results.iterdir() if p.is_dir()}
+    folders = {p.name.split("-")[0]: p for p in run_folders(results)}
     assert sorted(folders) == sorted(ALGORITHMS)
     for name, folder in folders.items():
         with (folder / "evals.csv").open() as handle:

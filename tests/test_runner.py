@@ -89,7 +89,7 @@ def test_run_folder_contents(write_suite, tmp_path):
     assert all(r["success"] is None for r in episodes)  # Pendulum reports no success
     assert all(isinstance(r["return"], float) and r["return"] < 0 for r in episodes)
     assert run.diagnostics.exists() and run.diagnostics.read_text().strip()
-    assert any(run.tensorboard.iterdir())
+    assert run.tensorboard == folder / "scratch" / "tb" and any(run.tensorboard.iterdir())
     done = json.loads(run.done.read_text())
     assert done["steps"] == 600 and done["evaluations"] == 4
     assert not run.checkpoint.exists()  # not kept by default
@@ -207,7 +207,7 @@ def test_corrupt_checkpoint_is_detected_not_used(write_suite, tmp_path):
         return calls["n"] > 2
 
     assert run_cell(cell, folder, should_stop=stop_soon).status == "interrupted"
-    checkpoint = folder / "checkpoint.pt"
+    checkpoint = folder / "scratch" / "checkpoint.pt"
     data = bytearray(checkpoint.read_bytes())
     data[-100] ^= 0xFF  # flip one byte of the payload
     checkpoint.write_bytes(bytes(data))

@@ -33,7 +33,7 @@ from benchmark.plan import expand
 from benchmark.runner import RunOptions, run_cell
 from benchmark.spec import load_suite, validate_suite
 from benchmark.store import RunFolder
-from tests.helpers import ACT_DIM, OBS_DIM, ToyEnv, eval_table
+from tests.helpers import ACT_DIM, OBS_DIM, ToyEnv, eval_table, run_folders
 
 TINY_SKILLS: dict[str, Any] = {
     "dataset_episodes": 12,
@@ -486,7 +486,7 @@ def test_end_to_end_on_every_reskill_task(write_suite, tmp_path, artifacts):
     results = tmp_path / "results"
     args = ["--results", str(results), "--artifacts", str(artifacts), "--workers", "1"]
     assert main(["run", str(path), *args]) == 0
-    folders = sorted(p for p in results.iterdir() if p.is_dir())
+    folders = run_folders(results)
     assert len(folders) == len(RESKILL_TASKS)
     for folder in folders:
         assert RunFolder(folder).is_done(), folder.name

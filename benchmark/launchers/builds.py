@@ -8,6 +8,11 @@ order, and a lone chain's dataset is collected by all the workers. Every build r
 thread, as the runs do (the thread count shapes the floats),
 so an artifact's bytes do not depend on the number of workers. A failed build is shown and the
 launch goes on: the cells needing it fail at their start, saying that it is missing.
+
+Before any build, the skill models the store lacks and the results folder carries
+(`benchmark.results_skills`) are imported from it: a results folder from a git clone resumes its
+suite with a fresh store, training and collecting nothing. A corrupt copy is shown as failed and
+not used (the cells needing it fail at their start, naming it).
 """
 
 from __future__ import annotations
@@ -22,16 +27,18 @@ from pathlib import Path
 from typing import Any
 
 from benchmark.artifact_plan import (
+    ArtifactPlan,
     PlannedArtifact,
     PlannedDataset,
     PlannedSkillModel,
     build_artifact,
     plan_artifacts,
 )
-from benchmark.artifacts import ArtifactStore
+from benchmark.artifacts import ArtifactStore, CorruptArtifact
 from benchmark.cost import one_torch_thread
 from benchmark.launchers.display import Display
 from benchmark.resolved import ResolvedRun
+from benchmark.results_skills import carried_copy, import_carried
 
 Report = Callable[[str, str, str], None]
 """Receives a build event: ("started", name, what) or ("built" | "failed", name, detail)."""
@@ -99,18 +106,26 @@ def show_build(display: Display, event: str, name: str, detail: str) -> None:
 
 
 def build_artifacts(
-    cells: Sequence[ResolvedRun], store: ArtifactStore, display: Display, workers: int = 1
+    cells: Sequence[ResolvedRun],
+    store: ArtifactStore,
+    display: Display,
+    workers: int = 1,
+    results: Path | None = None,
 ) -> None:
-    """Build the missing artifacts the cells need, each once, before any cell starts.
+    """Build the missing artifacts the cells need, each once, before any cell starts; first
+    import the skill models the results folder carries and the store lacks.
 
     Args:
         cells: the cells the launch runs.
         store: the artifact store.
-        display: shows each build's start and end.
+        display: shows each import and build.
         workers: processes to build independent chains in (1: in this process).
+        results: the results folder the cells run into (None: import nothing).
     """
     plan = plan_artifacts(cells, store)
-    chains = artifact_chains(plan.missing())
+    if results is not None:
+        import_carried_models(plan, store, results, display)
+    chains = artifact_chains(plan.missing(results))
     users = {path: len(names) for path, names in plan.users.items()}
     if workers <= 1 or len(chains) <= 1:
         show = functools.partial(show_build, display)
@@ -118,6 +133,28 @@ def build_artifacts(
             build_chain(chain, str(store.root), users, show, max(1, workers))
         return
     _build_in_pool(chains, str(store.root), users, min(workers, len(chains)), display)
+
+
+def import_carried_models(
+    plan: ArtifactPlan, store: ArtifactStore, results: Path, display: Display
+) -> None:
+    """Import the planned skill models the store lacks from the results folder's copies,
+    showing each; a corrupt copy is shown as failed and left alone.
+
+    Args:
+        plan: the launch's artifact plan.
+        store: the artifact store.
+        results: the results folder.
+        display: shows each import.
+    """
+    for model in plan.importable(results):
+        name = f"{model.kind}/{model.hash}"
+        try:
+            import_carried(store, model.path, results)
+        except CorruptArtifact as error:
+            display.build_finished(name, "failed", f"not imported: {error}")
+        else:
+            display.build_finished(name, "imported", f"from {carried_copy(results, model.hash)}")
 
 
 _events: Any = None

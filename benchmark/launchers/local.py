@@ -175,7 +175,7 @@ def launch(
     options = dataclasses.replace(options, build_artifacts=False)  # built here, before the cells
     queue = _CellQueue(todo, work, time_limit)
     with display:
-        build_artifacts(todo, store, display, workers)
+        build_artifacts(todo, store, display, workers, results)
         if workers == 1:
             _launch_here(queue, results, options, display, summary)
         else:

@@ -147,7 +147,7 @@ def launch_ray(
     try:
         with display:
             # on the driver, once, in parallel over its own cores; every node loads them
-            build_artifacts(todo, store, display, default_workers())
+            build_artifacts(todo, store, display, default_workers(), results)
             with _StopSignal(request_stop) as signal_:
                 for cell in todo:
                     ref = remote.remote(
