@@ -2,10 +2,11 @@
 
 A cell or an artifact build starts only where the cost model (`benchmark.cost`) predicts that it
 ends inside the limit: its predicted seconds times `SAFETY_FACTOR` (and times how much slower than
-predicted this launch's cells have gone so far), plus a reserve (`STOP_RESERVE_S`) for the checkpoints and the
-exit. Of the cells that fit, the longest starts first, so the limit fills with little idle time. A
-cell predicted to need more than the whole limit is never started, to be thrown away: the summary
-names it with the limit it needs.
+predicted this launch's cells have gone so far), plus a reserve (`STOP_RESERVE_S`) for the
+checkpoints and the exit. Of the cells that fit, the longest starts first, so the limit fills with
+little idle time. A cell predicted to need more than the whole limit is never started, to be thrown
+away: the summary names it with the limit it needs. The cost probes a launch runs first (about a
+minute, once per machine: they are cached) count inside the limit.
 
 At the limit less that reserve, every running cell is asked to stop: it checkpoints at its next
 episode start and the command exits 0 after its summary. Running the same command again resumes:

@@ -1,0 +1,143 @@
+"""The promises of `run --time-limit`: the command ends inside its limit (plus the checkpoints of
+its running cells), exits 0 with a summary that says what was left, why, and how to resume; work
+predicted not to fit is never started; the resumed suite gives the rows of an uninterrupted one;
+`--algorithms` runs a subset and rejects names the suite does not have."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from algorithms.base import AlgorithmConfig, TrainContext
+from algorithms.registry import ALGORITHMS, register_algorithm
+from benchmark.__main__ import main
+from benchmark.cost import PlannedCell
+from benchmark.launchers.time_limit import TimeLimit, next_cell, parse_duration
+from benchmark.store import RunFolder
+from tests.helpers import RandomActingAlgorithm, episode_table, eval_table, small_suite
+
+
+class SlowLaterConfig(AlgorithmConfig):
+    slow_after: int = 1500
+    """Env step after which every step also sleeps (past the cost probe's 1,000 steps)."""
+    sleep_s: float = 0.004
+
+
+if "test_slow_later" not in ALGORITHMS:
+
+    @register_algorithm("test_slow_later")
+    class SlowLater(RandomActingAlgorithm):
+        """Acts at random, fast for its cost probe and slow after `slow_after` steps: a cell
+        whose prediction is far too short, as a loaded or slower machine makes one."""
+
+        config_class = SlowLaterConfig
+
+        def on_step(self, ctx: TrainContext) -> None:
+            if ctx.steps > self.config.slow_after:
+                time.sleep(self.config.sleep_s)
+
+
+@pytest.mark.parametrize(
+    ("text", "seconds"),
+    [("90m", 5400), ("2h30m", 9000), ("1h", 3600), ("45s", 45), ("5400", 5400), ("1.5h", 5400)],
+)
+def test_durations_parse(text, seconds):
+    assert parse_duration(text) == seconds
+
+
+@pytest.mark.parametrize("text", ["", "soon", "0", "-5m", "1h30"])
+def test_bad_durations_are_refused_with_the_text(text):
+    with pytest.raises(ValueError, match=r"duration|positive"):
+        parse_duration(text)
+
+
+def test_the_longest_cell_that_fits_starts_first():
+    limit = TimeLimit(1000.0)
+    queued = [PlannedCell("short", 10, 100.0), PlannedCell("long", 10, 700.0)]
+    queued += [PlannedCell("too-long", 10, 5000.0), PlannedCell("unknown", 10, None)]
+    assert next_cell(queued, limit).name == "long"
+    assert next_cell(queued, limit, slowdown=2.0).name == "short"  # measured twice as slow
+    assert next_cell(queued[2:], limit) is None
+    assert next_cell(queued, None).name == "short"  # no limit: suite order
+
+
+def test_limit_holds_and_the_summary_says_how_to_resume(write_suite, tmp_path, capsys):
+    suite = small_suite(algorithms={"test_slow_later": {}}, budget=20_000)
+    suite["eval"] = {"interval": 10_000, "episodes": 1}
+    path = write_suite(suite)
+    results = tmp_path / "r"
+    args = ["run", str(path), "--results", str(results), "--artifacts", str(tmp_path / "a")]
+    assert main([*args, "--dry-run"]) == 0  # its probe is cached: the limit is all running
+    capsys.readouterr()
+    started = time.monotonic()
+    code = main([*args, "--workers", "1", "--time-limit", "12s"])
+    elapsed = time.monotonic() - started
+    out = capsys.readouterr().out
+    assert code == 0
+    # ~70 s of work unlimited; the limit, then one 200-step episode (~1 s) and the checkpoint
+    assert elapsed < 12 + 5, out
+    assert "time limit 12 s reached" in out
+    assert "0/1 cells done (0 were done already), 0 failed, 1 stopped" in out
+    assert f"resume with: python -m benchmark run {path}" in out and "--time-limit 12s" in out
+    [folder] = [p for p in results.iterdir() if p.is_dir()]
+    assert RunFolder(folder).checkpoint.exists() and not RunFolder(folder).is_done()
+
+
+def test_work_that_cannot_fit_is_not_started_and_named(write_suite, tmp_path, capsys):
+    slow = {"slow_after": 0, "sleep_s": 0.002}  # ~400 s of sleep alone
+    suite = small_suite(algorithms={"test_slow_later": slow}, budget=200_000)
+    suite["eval"] = {"interval": 100_000, "episodes": 1}
+    results = tmp_path / "r"
+    args = ["run", str(write_suite(suite)), "--results", str(results), "--workers", "1"]
+    args += ["--artifacts", str(tmp_path / "a")]
+    assert main([*args, "--dry-run"]) == 0  # its probe is cached: the limit is all running
+    assert main([*args, "--time-limit", "20s"]) == 0
+    out = capsys.readouterr().out
+    assert "0/1 cells done" in out and "1 not started" in out
+    assert "run it with --time-limit of at least" in out
+    assert not [p for p in results.iterdir() if p.is_dir()]  # nothing was begun
+
+
+def test_a_suite_stopped_at_its_limit_resumes_to_the_uninterrupted_rows(
+    write_suite, tmp_path, monkeypatch, capsys
+):
+    suite = small_suite(seeds=[0, 1], budget=1000)
+    suite["eval"] = {"interval": 500, "episodes": 2}
+    path = write_suite(suite)
+    common = ["--artifacts", str(tmp_path / "a"), "--workers", "1", "--time-limit", "30m"]
+    assert main(["run", str(path), "--results", str(tmp_path / "full"), *common]) == 0
+    asked = 0
+
+    def stop_due_at_the_fifth_question(self: TimeLimit) -> bool:
+        nonlocal asked  # asked before each cell and at each episode start: 600-800 steps in
+        asked += 1
+        return asked >= 5
+
+    with monkeypatch.context() as patch:
+        patch.setattr(TimeLimit, "stop_due", stop_due_at_the_fifth_question)
+        chunk = ["run", str(path), "--results", str(tmp_path / "chunks"), *common]
+        assert main(chunk) == 0
+    out = capsys.readouterr().out
+    assert "0/2 cells done (0 were done already), 0 failed, 1 stopped, 1 not started" in out
+    assert main(chunk) == 0
+    assert "2/2 cells done (0 were done already)" in capsys.readouterr().out
+    for full in (tmp_path / "full").iterdir():
+        if full.is_dir():
+            chunked = tmp_path / "chunks" / full.name
+            assert eval_table(chunked) == eval_table(full)
+            assert episode_table(chunked) == episode_table(full)
+
+
+def test_algorithms_selects_cells_and_refuses_unknown_names(write_suite, tmp_path, capsys):
+    fast = {"slow_after": 10**9}
+    path = write_suite(small_suite(algorithms={"sac": {}, "test_slow_later": fast}))
+    results = tmp_path / "r"
+    assert main(["run", str(path), "--results", str(results), "--algorithms", "dsr"]) == 2
+    err = capsys.readouterr().err
+    assert "--algorithms: dsr not in this suite; its algorithms: sac, test_slow_later" in err
+    assert not results.exists()
+    only = ["--workers", "1", "--algorithms", "test_slow_later"]
+    assert main(["run", str(path), "--results", str(results), *only]) == 0
+    assert [p.name.split("-")[0] for p in results.iterdir() if p.is_dir()] == ["test_slow_later"]
+    assert "1/1 cells done" in capsys.readouterr().out
