@@ -8,7 +8,9 @@ K; without `--steps`, the whole budget), and compares its evaluation rows with t
 every stored row up to the rerun's last evaluated step, every column but wall_time, exactly (the
 files hold repr-exact floats). It also compares the provenance that can change numbers: the git
 commit and dirty flag and the package versions the run recorded against this checkout's. A finished
-run whose files changed since done.json recorded their checksums is reported as such.
+run whose files changed since done.json recorded their checksums is reported as such. A skill model
+the artifact store lacks is taken from the results folder's copy (`benchmark.results_skills`), so
+a clone of the folder verifies with a fresh store, training nothing.
 
 Each cell gets a verdict (`same`, or `differs` with the differences); the exit status is 1 if any
 differs, 0 otherwise (2: nothing to verify). The audit goes to RESULTS/verify.json (the last one;
@@ -28,6 +30,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from benchmark.artifacts import ArtifactStore, CorruptArtifact
+from benchmark.resolved import ResolvedRun
 from benchmark.status import StatusError, read_suite_record
 from benchmark.store import EVAL_COLUMNS, RunFolder, read_eval_rows, read_json, write_json
 
@@ -112,6 +116,11 @@ def verify_cell(
             f"modified after it finished (checksums in done.json): {', '.join(modified)}"
         )
     resolved = run.read_run()
+    try:
+        import_used_skills(resolved, folder.parent, artifacts)
+    except CorruptArtifact as error:
+        verdict.differences.append(f"its skill model is not rerun with: {error}")
+        return verdict.finish()
     reached = {"steps": 0}
 
     def progress(message: Mapping[str, Any]) -> None:
@@ -149,6 +158,21 @@ def verify_cell(
         prefix = f"session {i + 1}: " if len(sessions) > 1 else ""
         verdict.provenance_differences += [prefix + d for d in compare_provenance(session, current)]
     return verdict.finish()
+
+
+def import_used_skills(resolved: ResolvedRun, results: Path, artifacts: Path) -> None:
+    """Import into the store the results folder's copy of the skill model a run used, where the
+    store lacks it (the rerun, in the scratch folder, would otherwise train it anew).
+
+    Raises:
+        CorruptArtifact: the copy does not match its manifest (it is not imported).
+    """
+    from benchmark.artifact_plan import plan_artifacts
+    from benchmark.results_skills import import_carried
+
+    store = ArtifactStore(artifacts)
+    for model in plan_artifacts([resolved], store).importable(results):
+        import_carried(store, model.path, results)
 
 
 def verify(

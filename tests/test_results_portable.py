@@ -187,6 +187,11 @@ def test_a_clone_of_the_results_folder_resumes_with_a_fresh_store(
     assert loaded == [imported]  # seed 1's DSR cell; seed 0's cells were done
     for run in run_folders(clone):
         assert RunFolder(run).is_done() and not RunFolder(run).modified_files()
+    # and `verify` reruns the cells with another fresh store: the model comes from the folder
+    other = tmp_path / "verify-artifacts"
+    verify = ["verify", str(clone), "--sample", "4", "--steps", "1", "--artifacts", str(other)]
+    assert main(verify) == 0
+    assert loaded[1:] == [other / "skills" / model] * 2 and not (other / "datasets").exists()
 
 
 def test_a_corrupt_carried_copy_is_refused_not_used(finished, tmp_path, write_suite):

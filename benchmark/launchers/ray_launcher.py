@@ -5,9 +5,11 @@ per core. Each run is a task needing one CPU; a task whose worker is lost is ret
 `MAX_RETRIES` times) and resumes from the run's last checkpoint, as any resumed run does, so the
 results folder must be on a filesystem every node sees. The missing artifacts the runs need
 (`benchmark.artifact_plan`) are built first, on the driver (independent chains in parallel over its
-cores, as the local launcher does), into the artifact store, which must be on such a filesystem
-too: the runs only load them. Ctrl-C behaves as with the local launcher:
-once asks every run to checkpoint at its next episode start and stop, twice cancels at once.
+cores, as the local launcher does, after importing the skill models the results folder carries),
+into the artifact store, which must be on such a filesystem too: the runs only load them (and copy
+them into the results folder, `benchmark.results_skills`). Ctrl-C behaves as with the local
+launcher: once asks every run to checkpoint at its next episode start and stop, twice cancels at
+once.
 """
 
 from __future__ import annotations
