@@ -69,23 +69,23 @@ def copy_of(results: Path, where: Path) -> Path:
     return where
 
 
-def git_ignored(results: Path, repo: Path) -> tuple[list[str], set[str]]:
-    """A results folder placed at `COMMITTED` in a new git repository with the project's
-    .gitignore: its files and those git ignores (as `git check-ignore` says), relative to it."""
+def git_ignored(results: Path, repo: Path, at: Path = COMMITTED) -> tuple[list[str], set[str]]:
+    """A results folder placed at `at` in a new git repository with the project's .gitignore:
+    its files and those git ignores (as `git check-ignore` says), relative to it."""
     subprocess.run(["git", "init", "-q", str(repo)], check=True)
     shutil.copyfile(REPO / ".gitignore", repo / ".gitignore")
-    placed = repo / COMMITTED
+    placed = repo / at
     shutil.copytree(results, placed)
     files = sorted(str(p.relative_to(placed)) for p in placed.rglob("*") if p.is_file())
     checked = subprocess.run(
         ["git", "check-ignore", "--no-index", "--stdin"],
-        input="".join(f"{COMMITTED / name}\n" for name in files),
+        input="".join(f"{at / name}\n" for name in files),
         cwd=repo,
         capture_output=True,
         text=True,
     )
     assert checked.returncode in (0, 1), checked.stderr  # 1: nothing is ignored
-    prefix = f"{COMMITTED}/"
+    prefix = f"{at}/"
     return files, {line.removeprefix(prefix) for line in checked.stdout.splitlines()}
 
 
@@ -127,6 +127,11 @@ def test_git_commits_the_record_and_leaves_out_the_scratch(finished, tmp_path):
     assert ignored == {name for name in files if "/scratch/" in name}
     model = finished["model"].name
     assert f"skills/{model}/{WEIGHTS_FILE}" in files and "suite.json" in files
+    # the same outside the reports: a results folder is committable wherever git keeps it
+    assert git_ignored(finished["results"], tmp_path / "other", Path("runs/portable")) == (
+        files,
+        ignored,
+    )
     # the same folder anywhere else stays out of git: results/, or a report not kept
     outside = subprocess.run(
         ["git", "check-ignore", "--no-index", "results/portable/suite.json"],
