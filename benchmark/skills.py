@@ -183,6 +183,8 @@ KEY_OMITTED_AT_DEFAULT = {
     "lr_schedule": "constant",
     "batch_norm_stats": "running",
     "batch_norm_recompute_batches": 200,
+    "loss_reduction": "sum",
+    "network_style": "reskill",
 }
 """Config fields added after skill artifacts had been built: at these values they change nothing
 the training did before they existed, so the key leaves them out and those artifacts keep their

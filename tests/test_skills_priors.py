@@ -100,7 +100,10 @@ def test_presets_match_the_reference() -> None:
     assert reskill.flow_coupling == "reskill" and reskill.kl_reduction == "batch_sum"
     assert (reskill.validation_fraction, reskill.crop_excluded_windows) == (0.01, 2)
     assert reskill.epochs == 151  # the model ReSkill saves last (epoch index 150 of 200)
-    assert (spirl.beta, spirl.epoch_cycles, spirl.batch_norm) == (1e-4, 10, True)
+    # kitchen `hierarchical_cl` (SPiRL's state-based closed-loop config), SPiRL's mean units
+    assert (spirl.beta, spirl.loss_reduction) == (5e-4, "mean")
+    assert (spirl.epoch_cycles, spirl.batch_norm, spirl.network_style) == (10, True, "spirl")
+    assert (spirl.decoder_hidden, spirl.prior_layers) == ([128] * 6, 7)
     assert resolve_skill_config("spirl_open_loop").decoder == "open_loop"
     assert {spirl.batch_size, reskill.batch_size} == {128}
     for values in PRESETS.values():

@@ -30,7 +30,11 @@ class NumpyMLP:
         for layer in _flatten(module):
             if isinstance(layer, nn.Linear):
                 weight = layer.weight.detach().cpu().double().numpy().T
-                bias = layer.bias.detach().cpu().double().numpy()
+                bias = (
+                    layer.bias.detach().cpu().double().numpy()
+                    if layer.bias is not None
+                    else np.zeros(layer.out_features)  # a Linear before BatchNorm may have none
+                )
                 layers.append((weight, bias, "identity", 0.0))
             elif isinstance(layer, nn.BatchNorm1d):
                 if layer.training or layer.running_mean is None or layer.running_var is None:

@@ -90,14 +90,23 @@ class SkillConfig(AlgorithmConfig):
     batch_norm_recompute_batches: PositiveInt = 200
     """Training minibatches averaged when `batch_norm_stats: recomputed` (ours)."""
     activation: Literal["leaky_relu", "relu"] = "leaky_relu"
-    """Hidden activation of the MLPs (ReSkill: LeakyReLU)."""
+    """Hidden activation of the MLPs (ReSkill: LeakyReLU; its slope is `network_style`'s)."""
+    network_style: Literal["reskill", "spirl"] = "reskill"
+    """Layout of the closed-loop decoder and the Gaussian prior MLPs (`algorithms.skills.mlp`):
+    reskill: BatchNorm after every hidden layer, LeakyReLU 0.01, torch's init (ReSkill); spirl:
+    SPiRL's `BaseProcessingNet`: no BatchNorm on the input layer and the head, no bias before a
+    BatchNorm, LeakyReLU 0.2, Xavier-normal weights and zero biases."""
     decoder_output: Literal["linear", "tanh"] = "tanh"
     """The decoder's output layer (ReSkill: Tanh; SPiRL: linear)."""
     reconstruction_loss: Literal["mse", "gaussian_nll"] = "mse"
     """mse: mean squared error over all action entries (ReSkill); gaussian_nll: unit-variance
-    Gaussian NLL, 0.5·squared error summed over the segment, averaged over the batch (SPiRL)."""
+    Gaussian NLL, 0.5·squared error reduced over the segment by `loss_reduction` (SPiRL)."""
+    loss_reduction: Literal["sum", "mean"] = "sum"
+    """How the Gaussian NLL and the KL reduce over a segment's entries: sum (the NLL over H·A, the
+    KL over n_z; ReSkill's KL) or mean (SPiRL's `Loss`: error.mean() of per-entry terms); mse is
+    always the entries' mean (ReSkill's MSELoss)."""
     beta: NonNegativeFloat = 1e-8
-    """Weight of KL(q(z|segment) ‖ N(0, I)), KL summed over latent dims (ReSkill: 1e-8)."""
+    """Weight of KL(q(z|segment) ‖ N(0, I)), in `loss_reduction`'s units (ReSkill: 1e-8)."""
     kl_reduction: Literal["batch_mean", "batch_sum"] = "batch_mean"
     """How the minibatch's per-segment KLs enter the loss: their mean (SPiRL, ours) or their sum
     (ReSkill's `vae_loss`: β times the KL summed over the batch, i.e. β·batch_size per segment)."""
@@ -159,7 +168,8 @@ class SkillConfig(AlgorithmConfig):
 
 PRESETS: dict[str, dict[str, Any]] = {
     # SPiRL's closed-loop skill model (clvrai/spirl `closed_loop_spirl_mdl.py`, the v2 that SPiRL's
-    # later experiments use), with the settings of its block-stacking config.
+    # later experiments use), with the loss weight of its state-based closed-loop config (kitchen
+    # `hierarchical_cl`) and the epoch cycles of its block-stacking one.
     "spirl": {
         "horizon": 10,  # SPiRL: H = 10
         "epoch_samples": "window_per_episode",  # SPiRL: an epoch = the trajectories, each cropped
@@ -170,17 +180,24 @@ PRESETS: dict[str, dict[str, Any]] = {
         "encoder_layers": 1,
         "encoder_head": [],  # SPiRL: the LSTM's last step maps linearly to (μ, log σ)
         "decoder": "closed_loop",
-        "decoder_hidden": [128] * 5,  # SPiRL: nz_mid 128, 5 processing layers (our reading)
+        # SPiRL: Predictor(mid_size=nz_mid_prior 128, n_processing_layers 5): the input layer and
+        # 5 processing layers, 6 hidden layers of 128, then the head
+        "decoder_hidden": [128] * 6,
         "batch_norm": True,  # SPiRL: `normalization: batch` is the models' default builder
-        "activation": "leaky_relu",  # SPiRL: LeakyReLU in its MLP blocks
+        "activation": "leaky_relu",  # SPiRL: LeakyReLU(0.2) in its MLP blocks
+        "network_style": "spirl",  # SPiRL: BaseProcessingNet's BatchNorm, bias and Xavier init
         "decoder_output": "linear",  # SPiRL: a linear Gaussian mean
         "reconstruction_loss": "gaussian_nll",  # SPiRL: Gaussian NLL = 0.5·MSE + const
-        "beta": 1e-4,  # SPiRL closed-loop block stacking `hierarchical_cl`: kl_div_weight 1e-4
-        # (open-loop `hierarchical`: 1e-2; kitchen `hierarchical_cl`: 5e-4)
+        "loss_reduction": "mean",  # SPiRL: both losses average their per-entry terms
+        # SPiRL's state-based closed-loop config, kitchen `hierarchical_cl`: kl_div_weight 5e-4
+        # (image-based block stacking `hierarchical_cl`: 1e-4); in our earlier sum units, 2e-3
+        "beta": 5e-4,
         "prior": "gaussian_mlp",  # SPiRL: MLP p(z | s_1), NLL of the detached posterior sample
         "prior_batch_norm": True,  # SPiRL: the prior net is built with the same BN builder
-        "prior_hidden": 128,  # SPiRL: 6 layers × 128
-        "prior_layers": 6,
+        # SPiRL: Predictor(mid_size=nz_mid_prior 128, num_layers=num_prior_net_layers 6): the
+        # input layer and 6 processing layers, 7 hidden layers of 128
+        "prior_hidden": 128,
+        "prior_layers": 7,
         "optimizer": "radam",  # SPiRL: RAdam
         "lr": 1e-3,  # SPiRL: lr 1e-3 (VAE and prior together)
         "prior_lr": 1e-3,

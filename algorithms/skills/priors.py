@@ -27,7 +27,7 @@ from torch import nn
 from algorithms.common.networks import mlp
 from algorithms.common.numpy_mlp import NumpyMLP
 from algorithms.skills.config import SkillConfig
-from algorithms.skills.vae import HIDDEN_ACTIVATIONS
+from algorithms.skills.mlp import skill_mlp
 
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
 
@@ -81,11 +81,11 @@ class GaussianMLPPrior(SkillPrior):
     def __init__(self, obs_dim: int, cfg: SkillConfig) -> None:
         super().__init__()
         self.latent_dim = cfg.latent_dim
-        self.net = mlp(
+        self.net = skill_mlp(
+            cfg,
             obs_dim,
             [cfg.prior_hidden] * cfg.prior_layers,
             2 * cfg.latent_dim,
-            HIDDEN_ACTIVATIONS[cfg.activation],
             batch_norm=cfg.prior_batch_norm,
         )
 

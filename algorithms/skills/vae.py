@@ -5,7 +5,8 @@
 - `ClosedLoopDecoder`: an MLP (s_t, z) -> a_t, run at every step of the skill (ReSkill, SPiRL v2).
 - `OpenLoopDecoder`: an LSTM fed z at every step, giving a_1..a_H without looking at the states
   (SPiRL v1).
-- `SkillVAE.loss`: reconstruction (MSE or unit-variance Gaussian NLL) + β·KL(q ‖ N(0, I)).
+- `SkillVAE.loss`: reconstruction (MSE or unit-variance Gaussian NLL) + β·KL(q ‖ N(0, I)), the
+  NLL and the KL summed or averaged over their entries (`loss_reduction`).
 
 Shapes: states (B, H, obs_dim), actions (B, H, act_dim), z (B, n_z). Observations are expected
 already normalised (`SkillModel` does it).
@@ -18,11 +19,9 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from algorithms.common.networks import Activation, mlp
+from algorithms.common.networks import mlp
 from algorithms.skills.config import SkillConfig
-
-HIDDEN_ACTIVATIONS: dict[str, Activation] = {"leaky_relu": nn.LeakyReLU, "relu": nn.ReLU}
-"""The activations a `SkillConfig.activation` names (LeakyReLU with torch's default slope)."""
+from algorithms.skills.mlp import HIDDEN_ACTIVATIONS, skill_mlp
 
 
 class SkillEncoder(nn.Module):
@@ -33,6 +32,7 @@ class SkillEncoder(nn.Module):
         self.use_states = cfg.encoder_input == "state_actions"
         in_dim = act_dim + (obs_dim if self.use_states else 0)
         self.lstm = nn.LSTM(in_dim, cfg.encoder_hidden, cfg.encoder_layers, batch_first=True)
+        # Always the plain builder: SPiRL's encoder ends in a torch-initialised nn.Linear.
         self.head = mlp(
             cfg.encoder_hidden,
             cfg.encoder_head,
@@ -56,11 +56,11 @@ class ClosedLoopDecoder(nn.Module):
 
     def __init__(self, obs_dim: int, act_dim: int, cfg: SkillConfig) -> None:
         super().__init__()
-        self.net = mlp(
+        self.net = skill_mlp(
+            cfg,
             obs_dim + cfg.latent_dim,
             cfg.decoder_hidden,
             act_dim,
-            HIDDEN_ACTIVATIONS[cfg.activation],
             nn.Tanh if cfg.decoder_output == "tanh" else None,
             batch_norm=cfg.batch_norm,
         )
@@ -99,8 +99,9 @@ class VAELoss:
     mse: torch.Tensor
     """Mean squared error per action entry (the comparable reconstruction error)."""
     kl: torch.Tensor
-    """KL(q ‖ N(0, I)) per segment, summed over latent dims, averaged over the batch (the loss
-    uses the batch's sum instead under `kl_reduction: batch_sum`)."""
+    """KL(q ‖ N(0, I)) per segment, summed over latent dims, averaged over the batch, whatever the
+    loss uses (`loss_reduction: mean` divides it by n_z, `kl_reduction: batch_sum` sums the
+    batch)."""
 
 
 class SkillVAE(nn.Module):
@@ -134,11 +135,17 @@ class SkillVAE(nn.Module):
         recon = self.decode(states, z)
         sq = (recon - actions).pow(2)
         mse = sq.mean()
-        # gaussian_nll: the unit-variance Gaussian NLL without its constant
-        rec = mse if self.cfg.reconstruction_loss == "mse" else 0.5 * sq.sum(dim=(1, 2)).mean()
         per_segment = gaussian_kl(mean, log_std)
         kl = per_segment.mean()
-        kl_term = per_segment.sum() if self.cfg.kl_reduction == "batch_sum" else kl
+        # the reduction over a segment's entries: H·A actions, n_z latent dims
+        if self.cfg.loss_reduction == "mean":
+            rec_per_segment, kl_per_segment = sq.mean(dim=(1, 2)), per_segment / mean.shape[-1]
+        else:
+            rec_per_segment, kl_per_segment = sq.sum(dim=(1, 2)), per_segment
+        # gaussian_nll: the unit-variance Gaussian NLL without its constant
+        rec = mse if self.cfg.reconstruction_loss == "mse" else 0.5 * rec_per_segment.mean()
+        batch_sum = self.cfg.kl_reduction == "batch_sum"
+        kl_term = kl_per_segment.sum() if batch_sum else kl_per_segment.mean()
         return VAELoss(rec + self.cfg.beta * kl_term, rec, mse, kl), z
 
 
