@@ -19,7 +19,7 @@ all of whose skill models exist or are carried is not collected.
 from __future__ import annotations
 
 from collections import defaultdict
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
@@ -30,8 +30,8 @@ from algorithms.skills.config import SkillConfig, SkillSelection
 from benchmark.artifacts import MANIFEST, ArtifactStore
 from benchmark.datasets.artifact import DATASETS_KIND, dataset_artifact, dataset_key
 from benchmark.resolved import ResolvedRun
-from benchmark.results_skills import is_carried
-from benchmark.skills import SKILLS_KIND, build_skills, skill_key
+from benchmark.results_skills import carry, is_carried
+from benchmark.skills import SKILLS_KIND, build_progress, build_skills, skill_key
 from benchmark.tasks import TaskSpec, get_task
 
 
@@ -229,7 +229,14 @@ def plan_artifacts(cells: Sequence[ResolvedRun], store: ArtifactStore) -> Artifa
     )
 
 
-def build_artifact(artifact: PlannedArtifact, store: ArtifactStore, collectors: int = 1) -> Path:
+def build_artifact(
+    artifact: PlannedArtifact,
+    store: ArtifactStore,
+    collectors: int = 1,
+    *,
+    results: Path | None = None,
+    should_stop: Callable[[float], bool] | None = None,
+) -> Path:
     """Build one planned artifact if it is missing (its dataset must be built first, for a skill
     model); the one builder of the launchers and of the runner's fallback.
 
@@ -237,6 +244,11 @@ def build_artifact(artifact: PlannedArtifact, store: ArtifactStore, collectors: 
         artifact: the planned dataset or skill model.
         store: the artifact store it goes into.
         collectors: processes a dataset's collection may use (its bytes do not depend on it).
+        results: the results folder of the launch: a skill model's training state is kept there
+            (`benchmark.skills.build_progress`) and the finished model is carried there at once
+            (so a chunk that ends before any cell uses it loses nothing).
+        should_stop: a skill model's training asks it after every epoch with that epoch's
+            seconds; True stops it (`TrainingInterrupted`, its state kept).
 
     Returns:
         Its folder (verified against its manifest).
@@ -251,4 +263,15 @@ def build_artifact(artifact: PlannedArtifact, store: ArtifactStore, collectors: 
             noise=artifact.noise,
             progress=False,
         )
-    return build_skills(artifact.dataset.path, artifact.config, store, progress=False)
+    resume_dir = build_progress(results, artifact.hash) if results is not None else None
+    built = build_skills(
+        artifact.dataset.path,
+        artifact.config,
+        store,
+        progress=False,
+        resume_dir=resume_dir,
+        should_stop=should_stop,
+    )
+    if results is not None:
+        carry(built, results)
+    return built

@@ -29,9 +29,10 @@ import csv
 import hashlib
 import io
 import json
+import shutil
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -115,11 +116,13 @@ def train_skill_model(
     checkpoint_every: int = 5,
     stop_after_epochs: int | None = None,
     plot: bool = True,
+    should_stop: Callable[[float], bool] | None = None,
 ) -> dict[str, Any]:
     """Train the skill model of `config` on a dataset artifact; write the model, curves and
     summary to `out_dir` and return the summary. With `resume_dir`, a checkpoint is kept there
     every `checkpoint_every` epochs and training resumes from it. `stop_after_epochs` ends this
-    session early with `TrainingInterrupted` after that many epochs (for tests and time boxes)."""
+    session early with `TrainingInterrupted` after that many epochs (for tests and time boxes),
+    as `should_stop` does when it says so (asked after every epoch with its seconds)."""
     out_dir = Path(out_dir)
     checkpointer = FileCheckpointer(Path(resume_dir) / "checkpoint.pt") if resume_dir else None
     trained = train_skills(
@@ -129,6 +132,7 @@ def train_skill_model(
         progress=progress,
         checkpoint_every=checkpoint_every,
         stop_after_epochs=stop_after_epochs,
+        should_stop=should_stop,
     )
     trained.model.save(out_dir)
     write_curves(out_dir / "curves.csv", trained.rows)
@@ -214,34 +218,48 @@ def build_skills(
     checkpoint_every: int = 5,
     stop_after_epochs: int | None = None,
     plot: bool = True,
+    resume_dir: Path | None = None,
+    should_stop: Callable[[float], bool] | None = None,
 ) -> Path:
-    """The skill artifact of (dataset, config): built once (file lock), verified on every use."""
+    """The skill artifact of (dataset, config): built once (file lock), verified on every use.
+
+    A build keeps its training state in `resume_dir` (default: beside the artifact, in the
+    store) every `checkpoint_every` epochs and when it is stopped early (`stop_after_epochs`, or
+    `should_stop` asked after every epoch with its seconds: `TrainingInterrupted`), and resumes
+    from it: a time-limited launch keeps it in its results folder (`build_progress`), so that
+    the next chunk, on any machine, trains on to the same model.
+    """
     dataset_dir = Path(dataset_dir)
     verify(dataset_dir)  # a corrupt dataset is refused before anything is trained on it
     key = skill_key(dataset_dir, config)
     final = store.path(SKILLS_KIND, key)
-    resume_dir = final.parent / f".{final.name}.resume"
+    kept = resume_dir if resume_dir is not None else final.parent / f".{final.name}.resume"
 
     def build(tmp: Path) -> None:
         started = time.perf_counter()
-        resume_dir.mkdir(parents=True, exist_ok=True)
+        kept.mkdir(parents=True, exist_ok=True)
         train_skill_model(
             dataset_dir,
             config,
             tmp,
-            resume_dir,
+            kept,
             progress=progress,
             checkpoint_every=checkpoint_every,
             stop_after_epochs=stop_after_epochs,
+            should_stop=should_stop,
             plot=plot,
         )
-        for leftover in resume_dir.iterdir():
-            leftover.unlink()
-        resume_dir.rmdir()
+        shutil.rmtree(kept)
         if progress:
             print(f"skills: built in {time.perf_counter() - started:.1f} s", file=sys.stderr)
 
     return store.get_or_build(SKILLS_KIND, key, build)
+
+
+def build_progress(results: Path, model_hash: str) -> Path:
+    """Where a results folder keeps the training state of a skill model not finished yet
+    (`results/skill-progress/<hash>/checkpoint.pt`: a few MB, committed with the folder)."""
+    return Path(results) / "skill-progress" / model_hash
 
 
 def skill_artifact(

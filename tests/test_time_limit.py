@@ -6,6 +6,8 @@ predicted not to fit is never started; the resumed suite gives the rows of an un
 from __future__ import annotations
 
 import time
+from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -141,3 +143,62 @@ def test_algorithms_selects_cells_and_refuses_unknown_names(write_suite, tmp_pat
     assert main(["run", str(path), "--results", str(results), *only]) == 0
     assert [p.name.split("-")[0] for p in results.iterdir() if p.is_dir()] == ["test_slow_later"]
     assert "1/1 cells done" in capsys.readouterr().out
+
+
+def test_a_skill_build_stopped_at_the_limit_goes_on_elsewhere_to_the_same_model(
+    tmp_path, monkeypatch
+):
+    import io
+    import shutil
+    import subprocess
+
+    from rich.console import Console
+
+    from benchmark.artifact_plan import plan_artifacts
+    from benchmark.artifacts import ArtifactStore, read_manifest
+    from benchmark.launchers.builds import build_artifacts
+    from benchmark.launchers.display import Display
+    from benchmark.plan import expand
+    from benchmark.skills import build_progress
+    from benchmark.spec import validate_suite
+    from tests.helpers import TINY_HIERARCHICAL, TINY_RESKILL_SKILLS
+
+    three_epochs = {**TINY_RESKILL_SKILLS, "epochs": 3}
+    dsr = {**TINY_HIERARCHICAL, "skills": {"preset": "reskill", "overrides": three_epochs}}
+    suite = small_suite(tasks=["reskill/place_multigoal"], algorithms={"dsr": dsr}, budget=100)
+    suite["eval"] = {"interval": 100, "episodes": 1}
+    cells = expand(validate_suite(suite, "s.yaml"))
+    display = Display(1, Console(file=io.StringIO()))
+    straight = ArtifactStore(tmp_path / "straight")
+    build_artifacts(cells, straight, display)
+    [model] = plan_artifacts(cells, straight).skill_models.values()
+
+    results = tmp_path / "results"
+    first = ArtifactStore(tmp_path / "first-machine")
+    build_artifacts(cells, first, display, results=results, deadline=time.time())  # past: stop
+    progress = build_progress(results, model.hash) / "checkpoint.pt"
+    assert progress.exists() and not (first.root / "skills" / model.hash).exists()
+    repo = Path(__file__).resolve().parents[1]
+    kept = "reports/manipulation-short/results/skill-progress/h/checkpoint.pt"
+    ignored = subprocess.run(["git", "check-ignore", "--no-index", "-q", kept], cwd=repo)
+    assert ignored.returncode == 1  # committed with the results folder
+
+    elsewhere = tmp_path / "clone"  # another machine: the results folder, a new store
+    shutil.copytree(results, elsewhere)
+    second = ArtifactStore(tmp_path / "second-machine")
+    from algorithms.skills import training
+
+    epochs: list[int] = []
+    original_epoch = training.train_epoch
+
+    def counted_epoch(state: Any, *args: Any) -> Any:
+        epochs.append(state.epoch)
+        return original_epoch(state, *args)
+
+    monkeypatch.setattr(training, "train_epoch", counted_epoch)
+    build_artifacts(cells, second, display, results=elsewhere)
+    assert epochs == [1, 2]  # it went on from the first machine's epoch
+    built = second.root / "skills" / model.hash
+    assert read_manifest(built) == read_manifest(straight.root / "skills" / model.hash)
+    assert not build_progress(elsewhere, model.hash).exists()  # done: the state is gone
+    assert read_manifest(elsewhere / "skills" / model.hash) == read_manifest(built)  # carried

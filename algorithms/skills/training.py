@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -390,6 +391,7 @@ def train_skills(
     progress: bool = True,
     checkpoint_every: int = 5,
     stop_after_epochs: int | None = None,
+    should_stop: Callable[[float], bool] | None = None,
 ) -> TrainedSkills:
     """Train the skill model of `config` on `data`.
 
@@ -402,6 +404,8 @@ def train_skills(
         checkpoint_every: epochs between checkpoints.
         stop_after_epochs: end this session early with `TrainingInterrupted` after that many
             epochs (for tests and time boxes).
+        should_stop: asked after every epoch with that epoch's seconds; True ends this session
+            early (checkpoint, then `TrainingInterrupted`): a time limit's hook.
 
     Returns:
         The model, its curves and a summary.
@@ -421,6 +425,7 @@ def train_skills(
     session_epochs = 0
     try:
         while training.epoch < config.epochs:
+            epoch_start = time.perf_counter()
             row = train_epoch(training, bar.update)
             bar.set_postfix(
                 val_mse=f"{row['val_recon_mse']:.4g}",
@@ -429,6 +434,8 @@ def train_skills(
             )
             session_epochs += 1
             stopping = stop_after_epochs is not None and session_epochs >= stop_after_epochs
+            if should_stop is not None and should_stop(time.perf_counter() - epoch_start):
+                stopping = True
             done, more = training.epoch, training.epoch < config.epochs
             if checkpointer is not None and more and (done % checkpoint_every == 0 or stopping):
                 save_checkpoint(training, checkpointer)

@@ -26,6 +26,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
+from algorithms.skills.training import TrainingInterrupted
 from benchmark.artifact_plan import (
     ArtifactPlan,
     PlannedArtifact,
@@ -66,6 +67,8 @@ def build_chain(
     users: Mapping[Path, int],
     report: Report,
     collectors: int = 1,
+    results: Path | None = None,
+    deadline: float | None = None,
 ) -> None:
     """Build one chain's artifacts in order, reporting each; a skill model whose dataset failed
     fails too.
@@ -76,6 +79,10 @@ def build_chain(
         users: per artifact folder, how many cells need it (for the report).
         report: receives each build's start and end.
         collectors: processes the chain's dataset collection may use.
+        results: the launch's results folder (skill models keep their training state there
+            and are carried there when built).
+        deadline: wall-clock time (`time.time()`) by which a skill model's training stops at
+            its last whole epoch, its state kept (None: no limit).
     """
     store = ArtifactStore(store_root)
     failed: set[Path] = set()
@@ -89,12 +96,26 @@ def build_chain(
                     f"its dataset {artifact.dataset.kind}/{artifact.dataset.hash} was not built"
                 )
             with one_torch_thread():
-                build_artifact(artifact, store, collectors)
+                build_artifact(
+                    artifact, store, collectors, results=results, should_stop=_by(deadline)
+                )
+        except TrainingInterrupted as stopped:
+            failed.add(artifact.path)
+            kept = f"; its state is kept in {results}" if results is not None else ""
+            report("stopped", name, f"at the time limit: {stopped}{kept}")
         except Exception as error:
             failed.add(artifact.path)
             report("failed", name, f"{type(error).__name__}: {error}")
         else:
             report("built", name, f"in {time.monotonic() - started:.1f} s")
+
+
+def _by(deadline: float | None) -> Callable[[float], bool] | None:
+    """A training's stop rule for a deadline: stop unless one more epoch as long as the last
+    ends before it."""
+    if deadline is None:
+        return None
+    return lambda epoch_seconds: time.time() + epoch_seconds > deadline
 
 
 def show_build(display: Display, event: str, name: str, detail: str) -> None:
@@ -111,6 +132,7 @@ def build_artifacts(
     display: Display,
     workers: int = 1,
     results: Path | None = None,
+    deadline: float | None = None,
 ) -> None:
     """Build the missing artifacts the cells need, each once, before any cell starts; first
     import the skill models the results folder carries and the store lacks.
@@ -120,7 +142,10 @@ def build_artifacts(
         store: the artifact store.
         display: shows each import and build.
         workers: processes to build independent chains in (1: in this process).
-        results: the results folder the cells run into (None: import nothing).
+        results: the results folder the cells run into (None: import nothing); skill models
+            keep their training state there and are carried there once built.
+        deadline: wall-clock time (`time.time()`) at which skill-model training stops at its
+            last whole epoch, its state kept in `results` (None: no limit).
     """
     plan = plan_artifacts(cells, store)
     if results is not None:
@@ -130,9 +155,10 @@ def build_artifacts(
     if workers <= 1 or len(chains) <= 1:
         show = functools.partial(show_build, display)
         for chain in chains:  # at most one chain when there are workers to spare
-            build_chain(chain, str(store.root), users, show, max(1, workers))
+            build_chain(chain, str(store.root), users, show, max(1, workers), results, deadline)
         return
-    _build_in_pool(chains, str(store.root), users, min(workers, len(chains)), display)
+    pool_workers = min(workers, len(chains))
+    _build_in_pool(chains, str(store.root), users, pool_workers, display, results, deadline)
 
 
 def import_carried_models(
@@ -166,9 +192,16 @@ def _init_build_worker(events: Any) -> None:
 
 
 def _build_chain_in_worker(
-    chain: Sequence[PlannedArtifact], store_root: str, users: Mapping[Path, int]
+    chain: Sequence[PlannedArtifact],
+    store_root: str,
+    users: Mapping[Path, int],
+    results: Path | None,
+    deadline: float | None,
 ) -> None:
-    build_chain(chain, store_root, users, lambda *event: _events.put(event))
+    def report(*event: str) -> None:
+        _events.put(event)
+
+    build_chain(chain, store_root, users, report, 1, results, deadline)
 
 
 def _build_in_pool(
@@ -177,13 +210,18 @@ def _build_in_pool(
     users: Mapping[Path, int],
     workers: int,
     display: Display,
+    results: Path | None = None,
+    deadline: float | None = None,
 ) -> None:
     context = multiprocessing.get_context("spawn")
     events = context.Queue()
     with ProcessPoolExecutor(
         max_workers=workers, mp_context=context, initializer=_init_build_worker, initargs=(events,)
     ) as pool:
-        pending = {pool.submit(_build_chain_in_worker, c, store_root, users): c for c in chains}
+        pending = {
+            pool.submit(_build_chain_in_worker, chain, store_root, users, results, deadline): chain
+            for chain in chains
+        }
         while pending:
             done, _ = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
             _drain(events, display)

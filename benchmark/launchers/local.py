@@ -35,7 +35,7 @@ from typing import Any
 import torch
 
 from benchmark.artifact_plan import plan_artifacts
-from benchmark.artifacts import ArtifactStore
+from benchmark.artifacts import MANIFEST, ArtifactStore
 from benchmark.cost import (
     PlannedCell,
     estimate_suite,
@@ -48,6 +48,7 @@ from benchmark.launchers.display import Display
 from benchmark.launchers.time_limit import TimeLimit, next_cell, why_not_started
 from benchmark.resolved import ResolvedRun
 from benchmark.runner import RunOptions, RunResult, run_cell
+from benchmark.skills import build_progress
 from benchmark.store import RunFolder
 
 
@@ -173,9 +174,14 @@ def launch(
         work, todo = _plan_within_limit(todo, results, store, workers, time_limit, summary)
     display.expect(work, workers, time_limit)
     options = dataclasses.replace(options, build_artifacts=False)  # built here, before the cells
-    queue = _CellQueue(todo, work, time_limit)
     with display:
-        build_artifacts(todo, store, display, workers, results)
+        deadline = None
+        if time_limit is not None:  # as a wall-clock time: the build workers are processes
+            deadline = time.time() + time_limit.left() - time_limit.reserve
+        build_artifacts(todo, store, display, workers, results, deadline)
+        if time_limit is not None:
+            todo = _with_skill_models(todo, store, results, summary)
+        queue = _CellQueue(todo, work, time_limit)
         if workers == 1:
             _launch_here(queue, results, options, display, summary)
         else:
@@ -183,6 +189,29 @@ def launch(
     if time_limit is not None:
         _record_left_over(queue, summary, workers)
     return summary
+
+
+def _with_skill_models(
+    todo: Sequence[ResolvedRun], store: ArtifactStore, results: Path, summary: Summary
+) -> list[ResolvedRun]:
+    """The cells whose skill model (if they need one) is built; the others, whose model's
+    training was stopped at the time limit or failed, go to the summary."""
+    models = plan_artifacts(todo, store).skill_models
+    ready = []
+    for cell in todo:
+        model = models.get(cell.folder_name)
+        if model is None or (model.path / MANIFEST).exists():
+            ready.append(cell)
+            continue
+        progress = build_progress(results, model.hash)
+        why = (
+            f"its skill model {model.hash} is not finished: its training goes on in the next "
+            f"launch, from {progress}"
+            if progress.exists()
+            else f"its skill model {model.hash} was not built (see the build lines above)"
+        )
+        summary.not_started.append((cell, why))
+    return ready
 
 
 def _plan_within_limit(
@@ -204,19 +233,20 @@ def _plan_within_limit(
     seconds = {
         c.cell.folder_name: None if c.seconds is None else c.seconds / share for c in estimate.cells
     }
-    chains: dict[Path, float] = {}  # dataset -> seconds of its missing builds (the chain)
-    for build in estimate.builds:
-        if not build.build.exists:
-            chains[build.build.dataset] = chains.get(build.build.dataset, 0.0) + (
-                build.seconds if build.seconds is not None else float("inf")
-            )
-    buildable: list[float] = []
+    # A skill model's training stops at the limit and goes on in the next launch, but a
+    # dataset's collection cannot: the cells whose dataset does not fit wait for a longer limit.
+    datasets = {
+        b.build.path: b.seconds if b.seconds is not None else float("inf")
+        for b in estimate.builds
+        if b.build.kind == "datasets" and not b.build.exists
+    }
+    collected: list[float] = []
     skipped: dict[Path, float] = {}
-    for dataset, chain_seconds in sorted(chains.items(), key=lambda item: item[1]):
-        if limit.fits_makespan([*buildable, chain_seconds], workers):
-            buildable.append(chain_seconds)
+    for dataset, dataset_seconds in sorted(datasets.items(), key=lambda item: item[1]):
+        if limit.fits_makespan([*collected, dataset_seconds], workers):
+            collected.append(dataset_seconds)
         else:
-            skipped[dataset] = chain_seconds
+            skipped[dataset] = dataset_seconds
     models = plan_artifacts(todo, store).skill_models
     runnable = []
     for cell in todo:
@@ -226,13 +256,14 @@ def _plan_within_limit(
             summary.not_started.append(
                 (
                     cell,
-                    f"its skill model {model.hash} is not built and its builds need a "
-                    f"--time-limit of at least ~{format_duration(need)}",
+                    f"its dataset {model.dataset.hash} is not collected and its collection "
+                    f"needs a --time-limit of at least ~{format_duration(need)}",
                 )
             )
         else:
             runnable.append(cell)
-    summary.seconds_left = sum(skipped.values()) / workers
+    unbuilt = [b.seconds or 0.0 for b in estimate.builds if not b.build.exists]
+    summary.seconds_left = sum(unbuilt) / workers
     return [
         PlannedCell(c.folder_name, c.budget, seconds.get(c.folder_name)) for c in runnable
     ], runnable
