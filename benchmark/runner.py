@@ -408,9 +408,10 @@ class _Session:
         write_json(path, record)
 
     def _open_logs(self, purge_step: int | None, keep_episodes: int | None) -> None:
-        self.diagnostics = self.run.diagnostics.open("a")
-        # A fresh run starts the episode log afresh; a resumed one keeps the episodes before its
-        # checkpoint (those after it are run again), as evals.csv and diagnostics.jsonl do.
+        # A fresh run starts its logs afresh (a run begun elsewhere whose checkpoint did not come
+        # with its folder starts again from step 0); a resumed one keeps what came before its
+        # checkpoint (the rest is run again), in episodes.csv, evals.csv and diagnostics.jsonl.
+        self.diagnostics = self.run.diagnostics.open("a" if purge_step is not None else "w")
         self.episode_log.open(keep_episodes)
         try:
             from torch.utils.tensorboard import SummaryWriter

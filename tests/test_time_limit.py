@@ -202,3 +202,25 @@ def test_a_skill_build_stopped_at_the_limit_goes_on_elsewhere_to_the_same_model(
     assert read_manifest(built) == read_manifest(straight.root / "skills" / model.hash)
     assert not build_progress(elsewhere, model.hash).exists()  # done: the state is gone
     assert read_manifest(elsewhere / "skills" / model.hash) == read_manifest(built)  # carried
+
+
+def test_a_stopped_cell_without_its_checkpoint_starts_again_to_the_same_files(
+    write_suite, tmp_path, stop_after_resets
+):
+    from benchmark.plan import expand
+    from benchmark.runner import run_cell
+    from benchmark.spec import load_suite
+
+    suite = small_suite(budget=1000)
+    suite["eval"] = {"interval": 500, "episodes": 2}
+    [cell] = expand(load_suite(write_suite(suite)))
+    full = run_cell(cell, tmp_path / "full" / cell.folder_name)
+    folder = tmp_path / "moved" / cell.folder_name  # stopped here, then carried without scratch
+    assert run_cell(cell, folder, should_stop=stop_after_resets(3)).status == "interrupted"
+    RunFolder(folder).checkpoint.unlink()
+    assert run_cell(cell, folder).status == "done"
+    for name in ("evals.csv", "episodes.csv", "diagnostics.jsonl"):
+        if name == "evals.csv":
+            assert eval_table(folder) == eval_table(full.folder)
+        else:
+            assert (folder / name).read_text() == (full.folder / name).read_text(), name
