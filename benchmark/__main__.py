@@ -16,6 +16,7 @@ if TYPE_CHECKING:
     from benchmark.runner import RunOptions
     from benchmark.spec import Suite
     from benchmark.store import SuiteRecord
+    from benchmark.tasks import TaskSpec
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 EXIT_BROKEN_PIPE = 141
@@ -551,7 +552,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
                 "task_defaults": dict(entry.task_defaults),
             }
     if args.what in (None, "tasks"):
-        listing["tasks"] = {name: get_task(name).metadata() for name in task_names()}
+        listing["tasks"] = {name: _task_listing(get_task(name)) for name in task_names()}
     failures = _plugin_failures(args.what)
     if failures:  # each was named on stderr when it failed; --json lists them too
         listing["plugin_failures"] = failures
@@ -573,10 +574,19 @@ def _cmd_list(args: argparse.Namespace) -> int:
         print(
             f"task {name}: horizon {meta['horizon']}, score {shown}"
             + (f", skills from {meta['data_family']}" if meta["data_family"] else "")
+            + (f" ({meta['unavailable']})" if meta["unavailable"] else "")
         )
     if "tasks" in listing:
         print("(any gymnasium env id with a time limit is also a task: gym/<id>)")
     return EXIT_OK
+
+
+def _task_listing(spec: TaskSpec) -> dict[str, Any]:
+    """A task's metadata for `list`, with what disables it here ("needs robosuite: pip install
+    ...", None when it can run)."""
+    from benchmark.requirements import missing_note
+
+    return {**spec.metadata(), "unavailable": missing_note(spec.requires)}
 
 
 def _plugin_failures(what: str | None) -> list[dict[str, str]]:

@@ -76,8 +76,11 @@ def parse_overrides(items: list[str], flag: str = "--set") -> dict[str, Any]:
 
 
 def run_skills_command(args: argparse.Namespace) -> int:
+    from benchmark.datasets.cli import family_unavailable
     from benchmark.skills import skill_artifact
 
+    if family_unavailable(args.family, "skills"):
+        return EXIT_BAD_INPUT
     try:
         overrides = parse_overrides(args.set_values)
         if args.episodes is not None:

@@ -33,6 +33,7 @@ from pydantic import BaseModel, Field, ValidationError, field_validator
 
 from algorithms.plugins import UnknownNameError
 from algorithms.registry import get_algorithm
+from benchmark.requirements import missing_note
 from benchmark.tasks import get_task
 from benchmark.variants import SchemaModel, Variant, variant_points
 
@@ -328,11 +329,14 @@ def _check_raw_names(raw: Mapping[str, Any]) -> list[tuple[str, str]]:
 
 def _check_task(i: int, task: str) -> list[tuple[str, str]]:
     try:
-        get_task(task)
+        spec = get_task(task)
     except UnknownNameError as error:
         return [(f"tasks[{i}]", _unknown(error))]
     except Exception as error:  # a task family that cannot build this name says why
         return [(f"tasks[{i}]", f"task {task!r} cannot be used: {_one_line(error)}")]
+    absent = missing_note(spec.requires)
+    if absent:  # caught here, before a results folder or an artifact lock is written
+        return [(f"tasks[{i}]", f"task {task!r} {absent}")]
     return []
 
 

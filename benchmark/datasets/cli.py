@@ -7,11 +7,15 @@ choices and help texts come from the registered data families.
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from benchmark.artifacts import ArtifactStore
 from benchmark.datasets.artifact import dataset_artifact
 from benchmark.datasets.families import DataFamily, data_family_names, get_data_family, spoken_list
+from benchmark.requirements import missing_note
+
+EXIT_OK, EXIT_BAD_INPUT = 0, 2
 
 
 def add_dataset_command(subparsers: Any) -> argparse.ArgumentParser:
@@ -53,7 +57,18 @@ def _default_episodes(families: list[DataFamily]) -> str:
     return "default per family: " + ", ".join(f"{f.name} {f.default_episodes}" for f in families)
 
 
+def family_unavailable(family: str, command: str) -> bool:
+    """Whether a family's optional packages are missing; if so, says which and how to install
+    them (before anything is written: no artifact lock, no partial folder)."""
+    absent = missing_note(get_data_family(family).requires)
+    if absent:
+        print(f"{command} {family}: the {family!r} data family {absent}", file=sys.stderr)
+    return absent is not None
+
+
 def run_dataset_command(args: argparse.Namespace) -> int:
+    if family_unavailable(args.family, "dataset"):
+        return EXIT_BAD_INPUT
     path = dataset_artifact(
         args.family,
         ArtifactStore(args.root),
@@ -63,4 +78,4 @@ def run_dataset_command(args: argparse.Namespace) -> int:
         noise=not args.no_noise,
     )
     print(path)
-    return 0
+    return EXIT_OK

@@ -14,6 +14,7 @@ from typing import Any, Protocol
 
 from algorithms.plugins import Registry
 from benchmark.datasets.format import Demonstrations
+from benchmark.requirements import Requirement
 
 ENTRY_POINT_GROUP = "benchmark.data_families"
 
@@ -66,6 +67,8 @@ class DataFamily:
     replay_start: ReplayStart | None = None
     """How to put an env back at a demonstration's start (the skill replay check needs it; None:
     the family cannot)."""
+    requires: tuple[Requirement, ...] = ()
+    """Optional packages its collection needs (`dataset` and `skills` check them first)."""
 
 
 DATA_FAMILIES: Registry[DataFamily] = Registry(

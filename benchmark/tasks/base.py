@@ -17,6 +17,8 @@ from typing import Literal
 
 import gymnasium as gym
 
+from benchmark.requirements import Requirement
+
 
 @dataclass(frozen=True)
 class Score:
@@ -86,6 +88,8 @@ class TaskSpec:
     references: tuple[Reference, ...] = field(default_factory=tuple)
     version: str = "1"
     """Bumped whenever the task's dynamics, reward or observation change (enters the run hash)."""
+    requires: tuple[Requirement, ...] = ()
+    """Optional packages its env needs (checked before a suite runs; `list` marks the task)."""
 
     def metadata(self) -> dict[str, object]:
         """The JSON-friendly part, for `benchmark list` and provenance."""

@@ -47,6 +47,7 @@ from benchmark.tasks.robosuite import controllers
 from benchmark.tasks.robosuite.tasks import (
     DATA_FAMILY,
     OBS_DIM,
+    ROBOSUITE,
     TASK_VERSION,
     Placement,
     RobosuiteEnv,
@@ -292,5 +293,6 @@ register_data_family(
             "a nut, with ReSkill's Perlin action noise"
         ),
         replay_start=replay_start,
+        requires=(ROBOSUITE,),
     )
 )

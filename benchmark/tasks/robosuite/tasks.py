@@ -48,6 +48,7 @@ import numpy as np
 import numpy.typing as npt
 from gymnasium.spaces import Box
 
+from benchmark.requirements import Requirement
 from benchmark.tasks import register_task
 from benchmark.tasks.base import Score, TaskSpec
 
@@ -57,6 +58,7 @@ __all__ = [
     "OBS_DIM",
     "PROPRIO_DIM",
     "PROPRIO_KEYS",
+    "ROBOSUITE",
     "ROBOSUITE_TASKS",
     "RobosuiteEnv",
     "make_robosuite_env",
@@ -87,6 +89,8 @@ SLOT_DIM = 10
 OBS_DIM = PROPRIO_DIM + OBJECT_SLOTS * SLOT_DIM
 DATA_FAMILY = "robosuite"
 """The data family (`benchmark.tasks.robosuite.data`) whose skills every robosuite task uses."""
+ROBOSUITE = Requirement("robosuite", "pip install --no-deps robosuite==1.5.2")
+"""robosuite is an install step of its own (without its dependencies: docs/dependencies.md)."""
 
 
 @dataclass(frozen=True)
@@ -134,7 +138,7 @@ def _quiet_robosuite_import() -> Any:
         import robosuite
     except ImportError as error:
         raise ImportError(
-            f"the robosuite tasks need robosuite: `pip install --no-deps robosuite==1.5.2` "
+            f"the robosuite tasks need robosuite: `{ROBOSUITE.install}` "
             f"(without its dependencies: see docs/dependencies.md); import failed: {error}"
         ) from error
     finally:
@@ -289,6 +293,7 @@ def _spec(task: RobosuiteTask) -> TaskSpec:
         ),
         version=TASK_VERSION,
         data_family=DATA_FAMILY,
+        requires=(ROBOSUITE,),
     )
 
 
