@@ -195,3 +195,20 @@ def _markdown_rows(markdown: str, header: str) -> list[list[str]]:
             break
         rows.append([cell.strip() for cell in line.strip("|").split(" | ")])
     return rows
+
+
+def test_each_cells_commit_is_listed_and_a_method_on_two_commits_is_flagged(tmp_path):
+    results = _results(tmp_path / "mixed", {})
+    resumed = results / _folder(results, "sac", "synthetic/task-0", 1)
+    provenance = json.loads((resumed / "provenance.json").read_text())
+    other = {**provenance["sessions"][0], "git": {"sha": "ab" * 20, "dirty": False}}
+    provenance["sessions"].append(other)  # resumed on other code
+    (resumed / "provenance.json").write_text(json.dumps(provenance))
+    output = _report(results, tmp_path / "out")
+    with (output.out / "tables" / "cells.csv").open() as handle:
+        commits = {row["folder"]: row["commit"] for row in csv.DictReader(handle)}
+    assert commits[resumed.name] == "000000000000 + abababababab"
+    assert {c for f, c in commits.items() if f != resumed.name} == {"000000000000"}
+    text = (tmp_path / "out" / "report.md").read_text()
+    assert "Mixed code: sac ran more than one commit" in text
+    assert "ppo" not in text.split("Mixed code:")[1].split("\n")[0]

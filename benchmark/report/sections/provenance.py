@@ -32,6 +32,7 @@ CELL_COLUMNS = (
     "final_score",
     "reason",
     "state",
+    "commit",
 )
 
 
@@ -53,6 +54,8 @@ class CellRow:
     reason: str
     state: str
     """`finished`, `not started`, `interrupted at step S`, `failed: reason`, ..."""
+    commit: str
+    """The code its sessions ran (`cell_commits`), e.g. `db3e44f755ba`; empty if none ran."""
 
     def values(self) -> tuple[Value, ...]:
         """The row of tables/cells.csv (CELL_COLUMNS)."""
@@ -69,6 +72,7 @@ class CellRow:
             self.final_score,
             self.reason,
             self.state,
+            self.commit,
         )
 
     def shown(self) -> tuple[str, ...]:
@@ -98,8 +102,63 @@ def provenance(context: ReportContext, notes: Sequence[str]) -> Section:
         _runs(context),
         _notes(notes),
         _versions(context),
+        _commits(context),
         _cells(context),
     )
+
+
+def cell_commits(sessions: Sequence[dict]) -> list[str]:
+    """The commits a run's sessions ran, in order, each once: the first 12 hex digits of the
+    SHA, `(dirty)` where tracked files differed from it, `unknown` where git was not there.
+
+    Args:
+        sessions: the `sessions` of the run's provenance.json.
+
+    Returns:
+        The commits (more than one: the run was resumed on other code).
+    """
+    commits: dict[str, None] = {}
+    for session in sessions:
+        info = session.get("git") or {}
+        sha = str(info.get("sha") or "unknown")[:12]
+        commits[sha + (" (dirty)" if info.get("dirty") else "")] = None
+    return list(commits)
+
+
+def _commits(context: ReportContext) -> Section:
+    """Per method, the commits its cells ran, each method with more than one flagged: its
+    cells measured different code."""
+    per_method: dict[str, dict[str, int]] = {}
+    for cell in context.results.cells:
+        commits = cell_commits(cell.provenance.get("sessions", []))
+        counts = per_method.setdefault(cell.method, {})
+        for commit in commits:
+            counts[commit] = counts.get(commit, 0) + 1
+    mixed = sorted(m for m, counts in per_method.items() if len(counts) > 1)
+    rows = [
+        (
+            method,
+            ", ".join(f"{c} ({n} cells)" for c, n in sorted(counts.items())) or "none ran",
+            "mixed: its cells ran different code" if method in mixed else "one commit",
+        )
+        for method, counts in per_method.items()
+    ]
+    blocks: list[Block] = [
+        Table(
+            ("method", "commits (cells)", ""),
+            text_rows(rows),
+            "The code each method's cells ran (from their provenance; a resumed cell counts "
+            "every commit its sessions ran)",
+        )
+    ]
+    if mixed:
+        blocks.append(
+            Paragraph(
+                f"Mixed code: {', '.join(mixed)} ran more than one commit; their cells may not "
+                "measure the same algorithm (tables/cells.csv gives each cell's commit)."
+            )
+        )
+    return Section(tuple(blocks))
 
 
 def _protocol(context: ReportContext) -> Section:
@@ -258,6 +317,7 @@ def _cells(context: ReportContext) -> Section:
             final_score=score_of.get(c.folder),
             reason=c.reason,
             state=progress.state,
+            commit=" + ".join(cell_commits(c.provenance.get("sessions", []))),
         )
         for c, progress in zip(context.results.cells, context.progress, strict=True)
     ]
