@@ -255,3 +255,48 @@ def test_a_run_folder_of_the_older_layout_resumes_from_its_top_level_checkpoint(
     assert run.load_checkpoint() == {"x": 1}
     run.save_checkpoint({"x": 2}, step=6)  # the next one goes to scratch/, the old one goes
     assert not (run.path / LEGACY_CHECKPOINT).exists() and run.load_checkpoint() == {"x": 2}
+
+
+@git_needed
+def test_a_chunk_stopped_at_its_limit_finishes_in_a_clone_building_nothing(
+    finished, tmp_path, write_suite, monkeypatch
+):
+    import os
+    import sys
+
+    from benchmark.launchers.time_limit import TimeLimit
+    from tests.helpers import episode_table, eval_table
+
+    suite = write_suite(portable_suite([0]))
+    chunk, first_store = tmp_path / "chunk", tmp_path / "first-store"
+    asked = 0
+
+    def stop_due_at_the_fourth_question(self: TimeLimit) -> bool:
+        nonlocal asked  # asked before each cell and at each episode start
+        asked += 1
+        return asked >= 4
+
+    with monkeypatch.context() as patch:
+        patch.setattr(TimeLimit, "stop_due", stop_due_at_the_fourth_question)
+        args = ["--results", str(chunk), "--artifacts", str(first_store), "--workers", "1"]
+        assert main(["run", str(suite), *args, "--time-limit", "30m"]) == 0
+    assert not all(RunFolder(run).is_done() for run in run_folders(chunk))  # stopped part way
+    files, ignored = git_ignored(chunk, tmp_path / "repo")
+    clone = tmp_path / "clone"  # what a commit of the folder carries: no scratch/, no store
+    for name in files:
+        if name not in ignored:
+            (clone / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(tmp_path / "repo" / COMMITTED / name, clone / name)
+    shutil.rmtree(first_store)
+    fresh = tmp_path / "fresh-store"
+    command = [sys.executable, "-m", "benchmark", "run", str(suite), "--results", str(clone)]
+    command += ["--artifacts", str(fresh), "--workers", "1"]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    done = subprocess.run(command, cwd=REPO, env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "building" not in done.stderr and not (fresh / "datasets").exists()
+    uninterrupted = {run.name: run for run in run_folders(finished["results"])}
+    assert sorted(run.name for run in run_folders(clone)) == sorted(uninterrupted)
+    for run in run_folders(clone):
+        assert eval_table(run) == eval_table(uninterrupted[run.name])
+        assert episode_table(run) == episode_table(uninterrupted[run.name])
