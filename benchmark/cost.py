@@ -1344,6 +1344,11 @@ def format_duration(seconds: float | None) -> str:
     return f"{seconds / 86400:.1f} days"
 
 
+def counted(n: int, noun: str) -> str:
+    """'1 cell', '3 cells' (a noun whose plural adds an s)."""
+    return f"{n:,} {noun}" if n == 1 else f"{n:,} {noun}s"
+
+
 def describe(estimate: SuiteEstimate, results: Path | None = None) -> str:
     """The dry-run's report: per algorithm, per (algorithm, task) rates, the artifacts, the wall
     time; or that nothing is left to do.
@@ -1420,9 +1425,23 @@ def _artifact_lines(estimate: SuiteEstimate) -> list[str]:
         cost = "" if b.build.exists else f"  ~{format_duration(b.seconds)}"
         lines.append(
             f"  {action} {b.build.kind}/{b.build.hash}  {b.build.what} "
-            f"(for {b.build.cells} cells){cost}"
+            f"(for {counted(b.build.cells, 'cell')}){cost}"
         )
     return lines
+
+
+def _wall_time_line(estimate: SuiteEstimate, idle: bool) -> str:
+    """The wall time under one load condition, with its builds and cells under the same one
+    (a figure of the other condition on the same line would read as a part of this one)."""
+    share = estimate.core_share(idle)
+    condition = "on an idle machine" if idle else "at the present load"
+    return (
+        f"  {condition} (each worker gets {share:.0%} of a core of {estimate.cores}): "
+        f"~{format_duration(estimate.wall_seconds(idle))}: builds "
+        f"{format_duration(estimate.build_wall_seconds(idle))}, then "
+        f"{counted(len(estimate.todo), 'cell')} "
+        f"{format_duration(estimate.cell_wall_seconds(idle))}"
+    )
 
 
 def _total_lines(estimate: SuiteEstimate) -> list[str]:
@@ -1434,14 +1453,12 @@ def _total_lines(estimate: SuiteEstimate) -> list[str]:
     unknown = sum(1 for c in todo if c.seconds is None)
     lines = [
         f"cells: {done} of {len(estimate.cells)} already done, {len(todo)} to run"
-        + (f" ({resumed} resume from a checkpoint)" if resumed else ""),
-        f"estimated wall time with --workers {estimate.workers}: "
-        f"~{format_duration(estimate.wall_seconds())} at the present load (each worker "
-        f"gets {estimate.present_share:.0%} of a core of {estimate.cores}; "
-        f"~{format_duration(estimate.wall_seconds(idle=True))} on an idle machine): builds "
-        f"{format_duration(estimate.build_wall_seconds())}, then {len(todo)} cells of "
-        f"{format_duration(cpu)} CPU in all"
+        + (f" ({resumed} resume from a checkpoint)" if resumed else "")
+        + f", {format_duration(cpu)} of CPU on one core in all"
         + (f"; {unknown} cells without an estimate" if unknown else ""),
+        f"estimated wall time with --workers {estimate.workers}:",
+        _wall_time_line(estimate, idle=False),
+        _wall_time_line(estimate, idle=True),
     ]
     if estimate.probes_run:
         lines.append(

@@ -14,9 +14,14 @@ from rich.console import Console
 from benchmark.__main__ import main
 from benchmark.artifacts import ArtifactStore
 from benchmark.cost import (
+    Build,
+    BuildEstimate,
+    CellEstimate,
     PlannedCell,
+    SuiteEstimate,
     TrainingRates,
     cell_seconds,
+    describe,
     estimate_suite,
     required_builds,
     schedule_makespan,
@@ -72,7 +77,9 @@ def test_dry_run_on_a_suite_with_missing_artifacts_names_each_build_with_its_est
         assert line.strip().startswith(f"build {build.kind}/{build.hash}"), line
         assert re.search(r"~\d+ (s|min|h|days)$", line), line
     assert "2 to build, 0 to reuse" in out
-    assert re.search(r"estimated wall time with --workers 1: ~\d+ (s|min)", out), out
+    assert re.search(
+        r"estimated wall time with --workers 1:\n  at the present load \(.*\): ~\d+ (s|min)", out
+    ), out
     assert not results.exists(), "a dry-run writes nothing to the results folder"
     # the probes went into the artifact store's cache only; a second estimate runs none
     assert (artifacts / "cost").is_dir() and not (artifacts / "datasets").exists()
@@ -201,6 +208,60 @@ def test_cell_time_counts_warm_up_steady_steps_evaluations_and_setup():
     assert cell_seconds(resolved, rates, 1000, 50, from_step=2000) == pytest.approx(
         2.0 + 10.0 + 100 / 500
     )
+
+
+def _sac_cell(seed: int) -> ResolvedRun:
+    return ResolvedRun(
+        algorithm="sac",
+        algorithm_config={},
+        task="gym/Pendulum-v1",
+        task_version="1",
+        seed=seed,
+        budget=3000,
+        eval=RunEval(interval=1000, episodes=2),
+        checkpoint_interval=1000,
+        device="cpu",
+        variant="base",
+        variant_overrides={},
+    )
+
+
+def test_dry_run_wall_time_lines_each_keep_to_one_load_condition(tmp_path):
+    """Each wall-time line gives its total, builds and cells under one condition: at half a
+    core per worker (the present load) each figure is twice the idle one (the one dataset is
+    collected by both workers: 30 min of CPU in 15 min idle)."""
+    build = Build(
+        kind="datasets",
+        path=tmp_path / "datasets" / "abc123",
+        what="blocks dataset",
+        exists=False,
+        family="blocks",
+        skill_config=None,
+        dataset=tmp_path / "datasets" / "abc123",
+        obs_dim=3,
+        act_dim=1,
+        cells=1,
+    )
+    estimate = SuiteEstimate(
+        cells=[CellEstimate(_sac_cell(seed), 3600.0, "probe") for seed in (0, 1)],
+        builds=[BuildEstimate(build, 1800.0)],
+        workers=2,
+        cores=2,
+        present_share=0.5,
+    )
+    lines = describe(estimate).splitlines()
+    [present] = [line for line in lines if "at the present load" in line]
+    [idle] = [line for line in lines if "on an idle machine" in line]
+    assert present.strip() == (
+        "at the present load (each worker gets 50% of a core of 2): ~2.5 h: builds 30 min, "
+        "then 2 cells 2.0 h"
+    )
+    assert idle.strip() == (
+        "on an idle machine (each worker gets 100% of a core of 2): ~75 min: builds 15 min, "
+        "then 2 cells 60 min"
+    )
+    assert "2.0 h of CPU on one core in all" in describe(estimate)
+    assert "(for 1 cell)" in describe(estimate), "one cell is singular"
 
 
 def test_probe_cache_is_keyed_by_host(monkeypatch, tmp_path):
