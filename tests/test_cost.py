@@ -169,6 +169,26 @@ def test_eta_line_shows_env_steps_done_of_total_a_rate_and_the_time_left(monkeyp
     assert 5 <= int(match.group(1)) <= 30, line
 
 
+def test_log_lines_are_not_wrapped_at_the_consoles_width(monkeypatch):
+    """Out of a terminal (a log, a pipe) each event is one line, however narrow the console."""
+    monkeypatch.setattr(display_module, "PLAIN_SUMMARY_PERIOD_S", -1.0)
+    out = io.StringIO()
+    display = Display(1, Console(file=out, force_terminal=False, width=40))
+    name = "dsr-reskill_table_cleanup-s0-0123456789abcdef"
+    display.expect([PlannedCell(name, 1000, 20.0)], workers=1)
+    with display:
+        display.build_started("datasets/0123456789abcdef", "blocks dataset of 40,000 (for 1 cell)")
+        display.started(name)
+        display.update(name, {"steps": 500, "budget": 1000, "steps_per_s": 100.0})
+        display.stopping("the time limit is near")
+        display.finished(name, "interrupted", "stopped at its next episode start, step 500")
+    lines = out.getvalue().splitlines()
+    assert [line.split()[0] for line in lines] == [
+        "building", "started", "cells", "stopping", "interrupted",
+    ], lines  # fmt: skip
+    assert lines[0].endswith("(for 1 cell)") and lines[-1].endswith("step 500")
+
+
 def test_eta_without_predictions_counts_queued_cells_at_the_running_rate():
     display = Display(2, Console(file=io.StringIO(), force_terminal=False))
     display.expect([PlannedCell("a", 1000), PlannedCell("b", 1000)], workers=1)

@@ -36,7 +36,7 @@ from benchmark.artifact_plan import (
     plan_artifacts,
 )
 from benchmark.artifacts import ArtifactStore, CorruptArtifact
-from benchmark.cost import one_torch_thread
+from benchmark.cost import counted, one_torch_thread
 from benchmark.launchers.display import Display
 from benchmark.resolved import ResolvedRun
 from benchmark.results_skills import carried_copy, import_carried
@@ -88,7 +88,7 @@ def build_chain(
     failed: set[Path] = set()
     for artifact in chain:
         name = f"{artifact.kind}/{artifact.hash}"
-        report("started", name, f"{artifact.what} (for {users[artifact.path]} cells)")
+        report("started", name, f"{artifact.what} (for {counted(users[artifact.path], 'cell')})")
         started = time.monotonic()
         try:
             if isinstance(artifact, PlannedSkillModel) and artifact.dataset.path in failed:

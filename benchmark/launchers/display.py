@@ -109,7 +109,7 @@ class Display:
         self._refresh()
         if self._live is None and time.monotonic() - self._last_plain > PLAIN_SUMMARY_PERIOD_S:
             self._last_plain = time.monotonic()
-            self.console.print(self._header())
+            self._print(self._header())
 
     def finished(self, name: str, status: str, reason: str = "") -> None:
         state = self.running.pop(name, None) or {}
@@ -147,9 +147,12 @@ class Display:
         self.stop_requested = True
         self.stop_reason = reason
         why = f" ({reason})" if reason else ""
-        self.console.print(
-            f"[yellow]stopping{why}: each running run checkpoints at its next episode start "
-            "(Ctrl-C again to kill at once)[/yellow]"
+        self._print(
+            Text(
+                f"stopping{why}: each running run checkpoints at its next episode start "
+                "(Ctrl-C again to kill at once)",
+                style="yellow",
+            )
         )
         self._refresh()
 
@@ -219,10 +222,15 @@ class Display:
     # -- rendering --------------------------------------------------------------------------
 
     def _plain(self, line: str) -> None:
+        self._print(Text(line))
+
+    def _print(self, line: Text) -> None:
+        """One line above the live view; without one (a log, a pipe) unwrapped, whatever the
+        console's width, so that each event stays one line a reader can grep."""
         if self._live is not None:
-            self._live.console.print(line, highlight=False, markup=False)
+            self._live.console.print(line)
         else:
-            self.console.print(line, highlight=False, markup=False)
+            self.console.print(line, soft_wrap=True)
 
     def _refresh(self) -> None:
         if self._live is not None:
