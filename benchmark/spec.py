@@ -119,6 +119,8 @@ class Suite(SchemaModel):
 # Loading
 
 
+Problem = tuple[str, str]
+"""A problem of a suite: (key path, what was expected)."""
 SetAssignment = tuple[list[str], Any, str]
 """A parsed `--set`: (key path, YAML-parsed value, the original `KEY=VALUE` text)."""
 
@@ -156,6 +158,11 @@ def apply_set(raw: dict[str, Any], assignments: Sequence[SetAssignment], source:
     sources: list[str] = []
     for path, value, text in assignments:
         blame = _set_source(text, source)
+        absent = _absent_algorithm(raw, path, text)
+        if absent is not None:
+            problems.append(absent)
+            sources.append(blame)
+            continue
         node: Any = raw
         for depth, part in enumerate(path):
             last = depth == len(path) - 1
@@ -182,6 +189,28 @@ def apply_set(raw: dict[str, Any], assignments: Sequence[SetAssignment], source:
                 break
     if problems:
         raise SuiteError(source, problems, sources)
+
+
+def _absent_algorithm(raw: Mapping[str, Any], path: Sequence[str], text: str) -> Problem | None:
+    """A `--set` of a key inside an algorithm the suite does not run: refused (a typo or the
+    wrong suite would otherwise add the algorithm with that one key). Adding an algorithm takes
+    its whole mapping (`--set 'algorithms.dsr={}'`), which says so on purpose."""
+    algorithms = raw.get("algorithms")
+    if len(path) < 3 or path[0] != "algorithms" or not isinstance(algorithms, dict):
+        return None
+    name = path[1]
+    if name in algorithms:
+        return None
+    names = [str(n) for n in algorithms]
+    close = difflib.get_close_matches(name, names, n=3, cutoff=0.6)
+    value = text.partition("=")[2] if len(path) == 3 else "..."
+    return (
+        f"algorithms.{name}",
+        f"{name!r} is not one of this suite's algorithms ({', '.join(names) or 'none'})"
+        f"{did_you_mean(close)}; a --set inside an algorithm overrides one the suite runs. "
+        f"To add {name}, give its whole config: --set 'algorithms.{name}={{{path[2]}: {value}}}' "
+        f"('{{}}' for its defaults)",
+    )
 
 
 def _kind_of(value: Any) -> str:

@@ -147,6 +147,27 @@ def test_set_overrides_are_validated_like_the_file(write_suite):
         load_suite(path, ["budget"])
 
 
+def test_a_set_inside_an_algorithm_the_suite_does_not_run_is_refused(write_suite, tmp_path, capsys):
+    path = write_suite(small_suite())  # sac only
+    [(key, message)] = problems_of(path, "algorithms.dsr.gamma=0.9")
+    assert key == "algorithms.dsr"
+    assert "'dsr' is not one of this suite's algorithms (sac)" in message
+    assert "--set 'algorithms.dsr={gamma: 0.9}'" in message  # how to add it on purpose
+    [(_, message)] = problems_of(path, "algorithms.sca.gamma=0.9")
+    assert "did you mean 'sac'?" in message
+    # a whole mapping adds an algorithm; after it, its keys can be set
+    dsr_only = small_suite(tasks=["reskill/table_cleanup"], algorithms={"dsr": {}})
+    added = load_suite(
+        write_suite(dsr_only, "dsr.yaml"), ["algorithms.sac={}", "algorithms.sac.gamma=0.9"]
+    )
+    assert added.algorithms["sac"] == {"gamma": 0.9}
+    results = tmp_path / "results"
+    argv = ["run", str(path), "--results", str(results), "--set", "algorithms.dsr.gamma=0.9"]
+    assert main(argv) == 2
+    assert "algorithms.dsr: 'dsr' is not one of" in capsys.readouterr().err
+    assert not results.exists()
+
+
 def test_cli_bad_suite_exits_2_and_writes_nothing(write_suite, tmp_path, capsys):
     path = write_suite(small_suite(algorithms={"sca": {}}))
     results = tmp_path / "results"
