@@ -72,12 +72,14 @@ def _parser() -> argparse.ArgumentParser:
     from benchmark.skills_cli import add_skills_command
 
     add_report_command(commands)
+    from benchmark.check import add_check_command
     from benchmark.merge import add_merge_command
     from benchmark.status import add_status_command
     from benchmark.verify import add_verify_command
 
     add_status_command(commands)
     add_verify_command(commands)
+    add_check_command(commands)
     add_merge_command(commands)
     add_dataset_command(commands)
     add_skills_command(commands)

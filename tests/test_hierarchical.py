@@ -397,11 +397,11 @@ def test_registry_entries_defaults_and_presets():
 
 @pytest.mark.parametrize(
     ("name", "changes"),
+    # `python -m benchmark check` resumes every algorithm of the family with its defaults
+    # (tests/test_check.py); these are the DSR options it does not run.
     [
-        ("reskill", {}),
         ("dsr", {"rnd_error_scale": "epoch_mean", "rnd_input_norm": "skill_model"}),
         ("dsr", {"rnd_error_scale": "fixed"}),
-        ("direct_refinement_decoder", {}),
     ],
 )
 def test_checkpoint_resume_gives_the_same_evaluation_rows(

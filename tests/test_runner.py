@@ -107,28 +107,6 @@ def test_second_run_of_finished_suite_does_no_work(write_suite, tmp_path, capsys
     assert {p: p.stat().st_mtime_ns for p in folder.rglob("*")} == before
 
 
-def test_stop_request_checkpoints_and_resume_matches(write_suite, tmp_path, stop_after_resets):
-    suite = load_suite(write_suite(small_suite(budget=1000)))
-    [cell] = expand(suite)
-    full = run_cell(cell, tmp_path / "full" / cell.folder_name)
-    assert full.status == "done"
-
-    folder = tmp_path / "resumed" / cell.folder_name
-    first = run_cell(cell, folder, should_stop=stop_after_resets(3))
-    assert first.status == "interrupted" and first.steps == 600
-    assert RunFolder(folder).load_checkpoint()["harness"]["steps"] == 600
-    second = run_cell(cell, folder)
-    assert second.status == "done"
-    assert eval_table(folder) == eval_table(full.folder)
-    assert episode_table(folder) == episode_table(full.folder)
-    # the training diagnostics too (losses, α): a stricter check than the evaluation rows
-    assert (folder / "diagnostics.jsonl").read_text() == (
-        full.folder / "diagnostics.jsonl"
-    ).read_text()
-    sessions = json.loads(RunFolder(folder).provenance.read_text())["sessions"]
-    assert [s["resumed_at_step"] for s in sessions] == [0, 600]
-
-
 def test_sigkill_mid_run_resumes_to_identical_rows(write_suite, tmp_path):
     path = write_suite(
         small_suite(

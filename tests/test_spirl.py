@@ -1,5 +1,6 @@
 """SPiRL: the KL estimator, α tuning, the high level's cadence, warm-up, time limits, seeded
-stochastic evaluation, BatchNorm in the prior, resume, and end-to-end runs.
+stochastic evaluation, BatchNorm in the prior and end-to-end runs (resume: `benchmark check`,
+tests/test_check.py).
 
 The unit tests use an untrained tiny `SkillModel` (no data needed); the runs share one artifact
 store per test session, so each family's tiny dataset and skill model are built once.
@@ -7,7 +8,6 @@ store per test session, so each family's tiny dataset and skill model are built 
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import numpy as np
@@ -29,9 +29,7 @@ from algorithms.spirl import (
 from benchmark.__main__ import main
 from benchmark.context import RunContext
 from benchmark.evaluation import evaluate
-from benchmark.plan import expand
-from benchmark.runner import RunOptions, run_cell
-from benchmark.spec import load_suite, validate_suite
+from benchmark.spec import validate_suite
 from benchmark.store import RunFolder
 from tests.helpers import ACT_DIM, OBS_DIM, ToyEnv, eval_table, run_folders
 
@@ -454,31 +452,6 @@ def spirl_suite(tasks: list[str], budget: int, interval: int) -> dict[str, Any]:
         "budget": budget,
         "eval": {"interval": interval, "episodes": 1},
     }
-
-
-def test_checkpoint_resume_gives_the_same_evaluation_rows(
-    write_suite, tmp_path, artifacts, stop_after_resets
-):
-    suite = load_suite(write_suite(spirl_suite(["reskill/place_multigoal"], 200, 50)))
-    [cell] = expand(suite)
-    options = RunOptions(artifacts=artifacts)
-    full = run_cell(cell, tmp_path / "full" / cell.folder_name, options=options)
-    assert full.status == "done", full.reason
-
-    folder = tmp_path / "resumed" / cell.folder_name
-    first = run_cell(cell, folder, should_stop=stop_after_resets(3), options=options)
-    assert first.status == "interrupted" and first.steps == 150  # 4th reset
-    checkpoint = RunFolder(folder).load_checkpoint()
-    assert checkpoint is not None and checkpoint["harness"]["steps"] == 150
-    second = run_cell(cell, folder, options=options)
-    assert second.status == "done", second.reason
-    assert eval_table(folder) == eval_table(full.folder)
-    assert len(eval_table(folder)) == 1 + 5  # steps 0, 50, ..., 200
-    # The sparse block reward leaves the tiny run's returns at 0, so also compare the training
-    # diagnostics (losses, α, KL, mean Q), which depend on every weight, buffer and RNG state.
-    diagnostics = RunFolder(folder).diagnostics.read_text()
-    assert diagnostics == RunFolder(full.folder).diagnostics.read_text()
-    assert max(json.loads(line)["step"] for line in diagnostics.splitlines()) > 150
 
 
 def test_end_to_end_on_every_reskill_task(write_suite, tmp_path, artifacts):

@@ -45,8 +45,8 @@ class HillClimb(Algorithm):
 
     def train(self, ctx: TrainContext) -> None:
         while not ctx.done:
+            obs, _ = ctx.env.reset()  # the harness may checkpoint here: draw after it
             candidate = self.best + self.noise_std * self.rng.standard_normal(self.best.shape)
-            obs, _ = ctx.env.reset()
             episode_return, done = 0.0, False
             while not done and not ctx.done:
                 obs, reward, terminated, truncated, _ = ctx.env.step(self._act(candidate, obs))
