@@ -147,7 +147,7 @@ class Registry(Generic[T]):
         raise UnknownNameError(self.kind, name, self.suggest(name), self.plugin_failures)
 
     def suggest(self, name: str) -> list[str]:
-        return difflib.get_close_matches(name, self.names(), n=3, cutoff=0.5)
+        return close_names(name, self.names())
 
     def names(self) -> list[str]:
         self.load_builtins()
@@ -165,6 +165,23 @@ class Registry(Generic[T]):
 
     def __iter__(self) -> Iterator[str]:
         return iter(self.names())
+
+
+SUGGESTION_CUTOFF = 0.6
+"""How alike a name must be to a misspelt one to be offered (difflib's ratio, 0..1)."""
+
+
+def close_names(name: str, candidates: Sequence[str], n: int = 3) -> list[str]:
+    """The candidates a misspelt `name` may have meant, closest first (at most `n`). Names are
+    compared case aside and by their part after the last '/': a shared family prefix
+    ('reskill/') alone makes no name close, and 'Pendulum' finds 'gym/Pendulum-v1'."""
+
+    def tail(text: str) -> str:
+        return text.lower().rpartition("/")[2]
+
+    scored = [(difflib.SequenceMatcher(None, tail(name), tail(c)).ratio(), c) for c in candidates]
+    scored.sort(key=lambda pair: -pair[0])  # stable: equal scores keep the candidates' order
+    return [c for score, c in scored if score >= SUGGESTION_CUTOFF][:n]
 
 
 def _distribution(ep: importlib.metadata.EntryPoint) -> str:

@@ -553,7 +553,8 @@ def did_you_mean(options: Sequence[str]) -> str:
 
 def _unknown(error: UnknownNameError) -> str:
     hint = did_you_mean([s for s in error.suggestions if _usable(error.kind, s)])
-    listed = " (see `python -m benchmark list`)"
+    what = {"task": " tasks", "algorithm": " algorithms"}.get(error.kind, "")
+    listed = f" (see `python -m benchmark list{what}`)"
     return f"unknown {error.kind} {error.name!r}{hint}{listed}{error.plugin_note}"
 
 

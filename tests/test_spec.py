@@ -168,6 +168,23 @@ def test_a_set_inside_an_algorithm_the_suite_does_not_run_is_refused(write_suite
     assert not results.exists()
 
 
+@pytest.mark.parametrize(
+    ("task", "offered"),
+    [
+        ("reskill/pendulum", ["gym/Pendulum-v1"]),  # not reskill/* for their prefix alone
+        ("gym/Pendulm-v1", ["gym/Pendulum-v1"]),
+        ("Pendulum", ["gym/Pendulum-v1"]),
+        ("robosuite/Stak", ["robosuite/Stack"]),
+        ("Pend", []),  # nothing close: the listing of every task is pointed to
+    ],
+)
+def test_a_misspelt_task_is_offered_only_close_names(write_suite, task, offered):
+    [(key, message)] = problems_of(write_suite(small_suite(tasks=[task])))
+    assert key == "tasks[0]"
+    hint = f"; did you mean {', '.join(repr(o) for o in offered)}?" if offered else ""
+    assert message == f"unknown task {task!r}{hint} (see `python -m benchmark list tasks`)"
+
+
 def test_cli_bad_suite_exits_2_and_writes_nothing(write_suite, tmp_path, capsys):
     path = write_suite(small_suite(algorithms={"sca": {}}))
     results = tmp_path / "results"

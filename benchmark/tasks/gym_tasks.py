@@ -17,7 +17,6 @@ often used for them (D4RL's) were measured on the v2 envs under mujoco-py, not o
 
 from __future__ import annotations
 
-import difflib
 import functools
 from typing import Any
 
@@ -25,7 +24,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.spaces import Box
 
-from algorithms.plugins import UnknownNameError
+from algorithms.plugins import UnknownNameError, close_names
 from benchmark.tasks import TASKS, register_task
 from benchmark.tasks.base import Score, TaskSpec
 
@@ -108,8 +107,7 @@ def resolve_gym_task(name: str) -> TaskSpec:
         spec = gym.spec(env_id)
     except gym.error.Error as exc:
         ids = [PREFIX + i for i in gym.registry]
-        suggestions = difflib.get_close_matches(name, ids, n=3, cutoff=0.6)
-        raise UnknownNameError(TASKS.kind, name, suggestions) from exc
+        raise UnknownNameError(TASKS.kind, name, close_names(name, ids)) from exc
     if env_id.startswith("Meta-World/"):
         raise UnsupportedEnvError(
             f"{env_id!r}: MetaWorld tasks are the 'metaworld/<task>-v3' family (e.g. "
