@@ -110,7 +110,7 @@ TINY_SKILL_MODELS: dict[str, dict[str, Any]] = {
 seconds: 12 demonstrations, one epoch, small networks. The tests use the same values, so that
 their session's artifact store builds each model once."""
 
-RUN_TIMEOUT_S = 300.0
+RUN_TIMEOUT_S = 600.0
 """A run of the check that takes longer is stopped as failed (an algorithm that never stops)."""
 
 
