@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from benchmark.launchers.local import Summary
     from benchmark.resolved import ResolvedRun
-    from benchmark.runner import RunOptions
+    from benchmark.runner import RunOptions, RunResult
     from benchmark.spec import Suite
     from benchmark.store import SuiteRecord
     from benchmark.tasks import TaskSpec
@@ -346,20 +346,20 @@ def _report_launch(
         EXIT_INTERRUPTED if the launch was interrupted, EXIT_FAILED if a cell failed or was
         left modified, EXIT_OK otherwise (a time limit reached included).
     """
-    from benchmark.store import RunFolder
-
     done = summary.count("done") + summary.count("skipped")
-    interrupted = [r for _, r in summary.results if r.status == "interrupted"]
-    not_started = sum(1 for r in interrupted if RunFolder(r.folder).status() == "pending")
-    not_started += len(summary.not_started)
-    stopped = len(interrupted) - (not_started - len(summary.not_started))
+    stopped, never_ran = _stopped_and_never_ran(summary)
+    not_started = len(never_ran) + len(summary.not_started)
+    word = "stopped" if summary.time_limit else "interrupted"
     print(
         f"{done}/{len(cells)} cells done ({summary.count('skipped')} were done already), "
-        f"{summary.count('failed')} failed, {stopped} "
-        + ("stopped" if summary.time_limit else "interrupted")
+        f"{summary.count('failed')} failed, {len(stopped)} {word}"
         + (f", {not_started} not started" if not_started else "")
         + f"; results in {results}"
     )
+    for cell, result in stopped:
+        print(
+            f"  {word}: {cell.folder_name} at step {result.steps:,} (resumes from its checkpoint)"
+        )
     for cell, result in summary.failed:
         print(
             f"  failed: {cell.folder_name}: {result.reason} (see {result.folder}/failed.json)",
@@ -377,6 +377,22 @@ def _report_launch(
             file=sys.stderr,
         )
     return EXIT_FAILED if summary.failed or modified_left else EXIT_OK
+
+
+def _stopped_and_never_ran(
+    summary: Summary,
+) -> tuple[list[tuple[ResolvedRun, RunResult]], list[tuple[ResolvedRun, RunResult]]]:
+    """The launch's interrupted cells: those that ran and were stopped, and those a worker was
+    handed after the stop, which never ran (their folders hold nothing to resume)."""
+    from benchmark.store import RunFolder
+
+    stopped: list[tuple[ResolvedRun, RunResult]] = []
+    never_ran: list[tuple[ResolvedRun, RunResult]] = []
+    for cell, result in summary.results:
+        if result.status == "interrupted":
+            ran = RunFolder(result.folder).status() != "pending"
+            (stopped if ran else never_ran).append((cell, result))
+    return stopped, never_ran
 
 
 def _report_time_limit(summary: Summary, work_left: bool, resume: str) -> None:
@@ -548,7 +564,7 @@ def _cmd_list(args: argparse.Namespace) -> int:
                     "fixed": field_name in entry.preset,
                 }
             listing["algorithms"][name] = {
-                "description": entry.description,
+                "description": _paragraphs(entry.description),
                 "needs_skills": entry.cls.needs_skills,
                 "config": fields,
                 "task_defaults": dict(entry.task_defaults),
@@ -588,7 +604,27 @@ def _task_listing(spec: TaskSpec) -> dict[str, Any]:
     ...", None when it can run)."""
     from benchmark.requirements import missing_note
 
-    return {**spec.metadata(), "unavailable": missing_note(spec.requires)}
+    return {**_tidied(spec.metadata()), "unavailable": missing_note(spec.requires)}
+
+
+def _tidied(value: Any) -> Any:
+    """`value` with every string in it as `_paragraphs` gives it (docstrings' line breaks)."""
+    if isinstance(value, str):
+        return _paragraphs(value)
+    if isinstance(value, dict):
+        return {key: _tidied(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [_tidied(item) for item in value]
+    return value
+
+
+def _paragraphs(text: str) -> str:
+    """A docstring's text with one line per paragraph: its hard line breaks and indentation
+    joined, its blank lines kept as paragraph breaks."""
+    import re
+
+    paragraphs = (" ".join(p.split()) for p in re.split(r"\n\s*\n", text))
+    return "\n\n".join(p for p in paragraphs if p)
 
 
 def _plugin_failures(what: str | None) -> list[dict[str, str]]:
@@ -604,6 +640,23 @@ def _plugin_failures(what: str | None) -> list[dict[str, str]]:
 
 
 def _type_name(annotation: Any) -> str:
+    """A config field's type as a reader writes it: `Literal['direct', 'decoder']` (with the
+    values allowed), `tuple[int, ...]`, `float | None`; constraints (`Annotated`) left out."""
+    import types
+    import typing
+
+    origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if origin is typing.Annotated:
+        return _type_name(args[0])
+    if origin is typing.Literal:
+        return f"Literal[{', '.join(repr(a) for a in args)}]"
+    if origin in (typing.Union, types.UnionType):
+        return " | ".join(_type_name(a) for a in args)
+    if origin is not None:
+        shown = ", ".join("..." if a is Ellipsis else _type_name(a) for a in args)
+        return f"{getattr(origin, '__name__', origin)}[{shown}]"
+    if annotation is type(None):
+        return "None"
     return getattr(annotation, "__name__", None) or str(annotation).replace("typing.", "")
 
 

@@ -38,6 +38,30 @@ def test_list_shows_algorithm_configs_and_task_metadata(capsys):
     assert "task metaworld/reach-v3: horizon 500" in text
 
 
+def _strings(value):
+    if isinstance(value, str):
+        yield value
+    elif isinstance(value, dict | list):
+        for item in value.values() if isinstance(value, dict) else value:
+            yield from _strings(item)
+
+
+def test_list_gives_one_line_per_paragraph_and_the_values_a_literal_allows(capsys):
+    assert main(["list", "--json"]) == 0
+    listing = json.loads(capsys.readouterr().out)
+    cleanup = listing["tasks"]["reskill/table_cleanup"]["description"]
+    assert "and lift the gripper away" in cleanup, cleanup
+    for text in _strings(listing):  # docstrings' hard breaks and indentation are joined
+        for paragraph in text.split("\n\n"):
+            assert "\n" not in paragraph and "  " not in paragraph, repr(text)
+    refinement = listing["algorithms"]["dsr"]["config"]["refinement"]
+    assert refinement["type"] == "Literal['rnd', 'direct', 'decoder', 'none']"
+    assert listing["algorithms"]["sac"]["config"]["hidden_sizes"]["type"] == "tuple[int, ...]"
+    assert main(["list", "algorithms"]) == 0
+    text = capsys.readouterr().out
+    assert "    refinement: Literal['rnd', 'direct', 'decoder', 'none'] = 'rnd'" in text
+
+
 def test_workers_must_be_positive(tmp_path, capsys):
     assert main(["run", "suites/smoke.yaml", "--workers", "0"]) == 2
     assert "--workers" in capsys.readouterr().err

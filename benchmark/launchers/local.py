@@ -63,7 +63,8 @@ class Summary:
     limit_reached: bool = False
     """The running cells were stopped at the time limit."""
     not_started: list[tuple[ResolvedRun, str]] = field(default_factory=list)
-    """Cells left for a later launch by the time limit, with why."""
+    """Cells left for a later launch, never started, with why (the time limit, or a stop that
+    came before their turn)."""
     seconds_left: float | None = None
     """Predicted wall seconds of the work left after this launch, on this machine."""
 
@@ -278,6 +279,7 @@ def _record_left_over(queue: _CellQueue, summary: Summary, workers: int) -> None
             (queue.cells[planned.name], why_not_started(planned, summary.time_limit))
         )
     unfinished = {r.folder.name for _, r in summary.results if r.status in ("interrupted",)}
+    unfinished |= {c.folder_name for c, why in summary.not_started if why == NOT_STARTED_AFTER_STOP}
     left = [p.seconds or 0.0 for p in queue.planned.values() if p.name in unfinished]
     left += [p.seconds or 0.0 for p in queue.queued()]
     summary.seconds_left = (summary.seconds_left or 0.0) + schedule_makespan(
@@ -346,14 +348,17 @@ def _launch_here(
             display.finished(name, result.status, result.reason)
         summary.interrupted = stop.requested
         if stop.requested:
-            _not_started_after_stop(queue, results, summary)
+            _not_started_after_stop(queue, summary)
 
 
-def _not_started_after_stop(queue: _CellQueue, results: Path, summary: Summary) -> None:
-    """After Ctrl-C: the cells not started are recorded as interrupted (they start next time)."""
+NOT_STARTED_AFTER_STOP = "the launch was stopped before its turn"
+
+
+def _not_started_after_stop(queue: _CellQueue, summary: Summary) -> None:
+    """After Ctrl-C: the cells not started are recorded as not started (they start next time),
+    not as interrupted: nothing of theirs ran."""
     for planned in queue.queued():
-        cell = queue.cells[planned.name]
-        summary.results.append((cell, RunResult(cell.folder(results), "interrupted")))
+        summary.not_started.append((queue.cells[planned.name], NOT_STARTED_AFTER_STOP))
     queue.drop_all()
 
 
@@ -371,8 +376,8 @@ def _init_worker(progress_queue: Any, stop_event: Any, threads: int) -> None:
 
 
 def _run_in_worker(resolved: ResolvedRun, folder: str, name: str, options: RunOptions) -> RunResult:
-    if _worker_stop.is_set():
-        return RunResult(Path(folder), "interrupted")
+    if _worker_stop.is_set():  # stopped before it began: nothing of it ran
+        return RunResult(Path(folder), "interrupted", 0, NOT_STARTED_AFTER_STOP)
     resumed = RunFolder(Path(folder)).checkpoint.exists()
     _worker_queue.put((name, {"event": "resumed" if resumed else "started"}))
     return run_cell(
@@ -439,7 +444,7 @@ def _launch_pool(
                     )
             summary.interrupted = stop.requested
             if stop.requested:
-                _not_started_after_stop(queue, results, summary)
+                _not_started_after_stop(queue, summary)
     except KeyboardInterrupt:
         summary.interrupted = True
         for process in list(getattr(pool, "_processes", {}).values()):
