@@ -3,7 +3,9 @@
 # (ReSkill's preset for dsr/reskill, SPiRL's for spirl; 10 epochs each, cached under artifacts/),
 # runs DSR, ReSkill, SPiRL and SAC on reskill/table_cleanup for 6,000 env steps each, and
 # `python -m benchmark report results/quickstart` writes its report. Budgets, data and models are
-# far below the published ones; the benchmark's result is reports/manipulation-short/.
+# far below the comparison's. The benchmark's comparison is suites/manipulation-short.yaml, in
+# progress: its results folder reports/manipulation-short/results/ is filled chunk by chunk (its
+# report is partial until the last cell).
 name: quickstart
 description: Demonstration of the skill pipeline (dataset, skills, four algorithms, report); not a result.
 tasks:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import importlib.metadata
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -60,6 +61,20 @@ def test_list_gives_one_line_per_paragraph_and_the_values_a_literal_allows(capsy
     assert main(["list", "algorithms"]) == 0
     text = capsys.readouterr().out
     assert "    refinement: Literal['rnd', 'direct', 'decoder', 'none'] = 'rnd'" in text
+
+
+def test_the_readme_names_one_fast_test_file_to_check_an_install():
+    readme = (REPO / "README.md").read_text()
+    [quick] = re.findall(r"`python -m pytest (tests/[\w/]+\.py) -q`", readme)
+    assert (REPO / quick).is_file(), quick
+
+
+def test_the_docs_call_the_comparison_in_progress_and_name_no_missing_folder():
+    for name in ("README.md", "suites/quickstart.yaml"):
+        text = (REPO / name).read_text()
+        assert "first published comparison" not in text, name
+        assert "reports/examples/" not in text, name  # there is none
+        assert "reports/manipulation-short/results/" in text, name
 
 
 def test_workers_must_be_positive(tmp_path, capsys):
