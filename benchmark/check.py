@@ -279,10 +279,21 @@ def _lines(path: Path) -> list[str]:
     return path.read_text().splitlines() if path.exists() else []
 
 
+def _row_difference(expected: Any, got: Any) -> str:
+    """Two differing rows: the columns that differ (of a mapping), else both rows."""
+    if isinstance(expected, Mapping) and isinstance(got, Mapping):
+        keys = [k for k in {**expected, **got} if first_difference(expected.get(k), got.get(k))]
+        where = f"(step {expected.get('step')}) " if "step" in expected else ""
+        return where + ", ".join(
+            f"{k} expected {_short(expected.get(k))}, got {_short(got.get(k))}" for k in keys
+        )
+    return f"expected {_short(expected)}, got {_short(got)}"
+
+
 def _list_differences(what: str, expected: Sequence[Any], got: Sequence[Any]) -> list[str]:
     """The rows of `got` that differ from `expected` (by position), and a length difference."""
     out = [
-        f"{what} row {i + 1}: expected {_short(a)}, got {_short(b)}"
+        f"{what} row {i + 1}: {_row_difference(a, b)}"
         for i, (a, b) in enumerate(zip(expected, got, strict=False))
         if first_difference(a, b) is not None
     ]
