@@ -277,7 +277,7 @@ def _selected_cells(cells: Sequence[ResolvedRun], args: argparse.Namespace) -> l
         unknown = [n for n in names if n not in known]
         if unknown or not names:
             raise ValueError(
-                f"--algorithms: {', '.join(unknown) or args.algorithms!r} not in this suite; "
+                f"--algorithms: {', '.join(unknown) or repr(args.algorithms)} not in this suite; "
                 f"its algorithms: {', '.join(known)}"
             )
         selected = [c for c in selected if c.algorithm in names]

@@ -181,8 +181,15 @@ def test_a_set_inside_an_algorithm_the_suite_does_not_run_is_refused(write_suite
 def test_a_misspelt_task_is_offered_only_close_names(write_suite, task, offered):
     [(key, message)] = problems_of(write_suite(small_suite(tasks=[task])))
     assert key == "tasks[0]"
-    hint = f"; did you mean {', '.join(repr(o) for o in offered)}?" if offered else ""
-    assert message == f"unknown task {task!r}{hint} (see `python -m benchmark list tasks`)"
+    assert message.startswith(f"unknown task {task!r}")
+    assert message.endswith(" (see `python -m benchmark list tasks`)")
+    hint = message.partition("did you mean ")[2]
+    # the gym registry grows with what other tests imported (e.g. InvertedPendulum): every name
+    # expected is offered, first, and no name is offered for a shared prefix alone
+    assert hint.startswith(", ".join(repr(o) for o in offered)) if offered else not hint
+    family = task.partition("/")[0] + "/" if "/" in task else None
+    if family and not any(o.startswith(family) for o in offered):
+        assert family not in hint
 
 
 def test_cli_bad_suite_exits_2_and_writes_nothing(write_suite, tmp_path, capsys):
