@@ -96,6 +96,15 @@ class ReSkill(HierarchicalPPO):
         weight = self.config.test_weight
         return lambda s, z: weight
 
+    @torch.no_grad()
+    def residual_mean_rms(self, inputs: np.ndarray) -> float:
+        """The size of what the residual adds before its gate: the RMS over `inputs` of its mean
+        action, per action dimension, averaged over the dimensions (a bias the gate then lets
+        through; measured before the epoch's update, i.e. of the residual that acted)."""
+        assert self.residual is not None
+        mean, _ = self.residual.distribution(self.tensor(inputs))
+        return float(mean.square().mean(0).sqrt().mean())
+
     def update(self, ctx: TrainContext) -> None:
         cfg, data = self.config, self.rollout.arrays()
         # High level: the undiscounted H-step reward sum, γ per skill step.
@@ -127,6 +136,7 @@ class ReSkill(HierarchicalPPO):
             bootstrap,
             cfg.lam,
         )
+        info["residual_mean_rms"] = self.residual_mean_rms(data["residual_input"])
         info.update(self.update_residual(data, normalize(self.tensor(res_adv))))
         info["residual_value_loss"] = value_update(
             value_fn,

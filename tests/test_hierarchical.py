@@ -275,6 +275,37 @@ def test_reskill_gate_follows_its_schedule():
     assert algo.eval_policy().weight(np.zeros(OBS_DIM), np.zeros(algo.n_z)) == 1.0  # test time
 
 
+def test_reskill_logs_the_residual_mean_action_it_acted_with():
+    """Each update logs the RMS of the residual's mean action over the epoch's inputs, measured
+    before the update (the residual that acted): the bias the gate lets through."""
+    algo = make_hierarchical("reskill", hl_steps_per_epoch=6)
+    logged: list[dict[str, float]] = []
+    residual_before: list[dict[str, torch.Tensor]] = []
+    update = algo.update_residual
+
+    def recording_update(data: Any, advantages: torch.Tensor) -> dict[str, float]:
+        assert algo.residual is not None
+        residual_before.append({k: v.clone() for k, v in algo.residual.state_dict().items()})
+        inputs = torch.as_tensor(data["residual_input"], dtype=torch.float32)
+        residual_before[-1]["_inputs"] = inputs
+        return update(data, advantages)
+
+    algo.update_residual = recording_update  # type: ignore[method-assign]
+    ctx = RunContext.standalone(ToyEnv(), seed=0, budget=200)
+    ctx.log = logged.append  # type: ignore[method-assign,assignment]
+    algo.train(ctx)
+    assert logged and all("residual_mean_rms" in info for info in logged)
+    assert algo.residual is not None
+    for info, state in zip(logged, residual_before, strict=True):
+        inputs = state.pop("_inputs")
+        algo.residual.load_state_dict(state)
+        with torch.no_grad():
+            mean = algo.residual.mean_net(inputs)
+        per_dimension = mean.square().mean(0).sqrt()  # RMS over the inputs, per dimension
+        assert info["residual_mean_rms"] == pytest.approx(float(per_dimension.mean()), rel=1e-6)
+        assert info["residual_mean_rms"] > 0
+
+
 # ---- cadence, budget, updates ------------------------------------------------------------
 
 

@@ -72,6 +72,9 @@ def _gone(pid: int) -> bool:
     return state in ("Z", "X")
 
 
+# Slow (a Ray cluster's start and a killed worker's retry: ~2 minutes on 2 cores); the local
+# launcher's SIGKILL test keeps the resume promise in the default run.
+@pytest.mark.slow
 def test_ray_worker_killed_mid_run_retries_and_resumes_to_identical_rows(write_suite, tmp_path):
     path = write_suite(small_suite(checkpoint={"interval": 200}))  # checkpoints at 200 and 400
     results = tmp_path / "ray"

@@ -1,16 +1,20 @@
-"""SAC learns: on gym/Pendulum-v1 its evaluation return rises well above a random policy's within a
-budget that fits the default test run (6,000 env steps, seed 0, the published defaults except
-learning_starts 1,000)."""
+"""SAC learns: on gym/Pendulum-v1 its evaluation return rises well above a random policy's within
+6,000 env steps (seed 0, the published defaults except learning_starts 1,000). A learning check:
+marked slow (about 2 minutes on 2 cores), run by `tox -e slow`; the golden test pins SAC's numbers
+in the default run."""
 
 from __future__ import annotations
 
 from pathlib import Path
+
+import pytest
 
 from benchmark.__main__ import main
 from benchmark.store import read_eval_rows
 from benchmark.tasks import get_task
 
 
+@pytest.mark.slow
 def test_sac_beats_random_on_pendulum(write_suite, tmp_path: Path):
     suite = {
         "name": "sac-learning",

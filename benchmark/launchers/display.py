@@ -7,11 +7,13 @@ start and end of a run (and of each artifact built before the runs), and the pro
 The time left comes from the suite's cost model (`benchmark.cost`): the launcher hands the display
 the cells it will run with their predicted seconds (`expect`); running cells count at their
 measured rates, queued ones at their predictions corrected by how fast the measured ones go (or,
-without predictions, at the running cells' mean rate), scheduled over the workers.
+without predictions, at the running cells' mean rate), scheduled over the workers. The line
+shows that estimate smoothed over `ETA_SMOOTHING_S` seconds of wall time.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
@@ -33,6 +35,31 @@ if TYPE_CHECKING:
     from benchmark.launchers.time_limit import TimeLimit
 
 PLAIN_SUMMARY_PERIOD_S = 30.0
+ETA_SMOOTHING_S = 20.0
+"""Time constant of the shown time left: the predicted end time is smoothed exponentially over
+wall time, so a rate measured over a few seconds does not swing the estimate up and down."""
+
+
+def smoothed_end(
+    previous: tuple[float, float] | None, end: float, now: float, tau: float = ETA_SMOOTHING_S
+) -> float:
+    """The predicted end time moved toward a new prediction by the time passed.
+
+    Args:
+        previous: (smoothed end time, when it was computed), or None for the first prediction.
+        end: the new prediction of the end time (`now` + seconds left).
+        now: the time of the new prediction.
+        tau: the smoothing's time constant in seconds.
+
+    Returns:
+        The smoothed end time: `end` itself at first, then a step toward it of 1 - exp(-dt/tau),
+        so that the result does not depend on how often the display asks.
+    """
+    if previous is None:
+        return end
+    last_end, last_at = previous
+    step = 1.0 - math.exp(-max(now - last_at, 0.0) / tau)
+    return last_end + step * (end - last_end)
 
 
 class Display:
@@ -58,6 +85,8 @@ class Display:
         """The artifact being built before the cells start (`build_started`)."""
         self.time_limit: TimeLimit | None = None
         self.stop_reason = ""
+        self._eta: tuple[float, float] | None = None
+        """(smoothed end time, when) of the time left shown (`smoothed_end`)."""
 
     # -- context: start and stop the live view ----------------------------------------------
 
@@ -212,10 +241,19 @@ class Display:
         left = format_duration(max(self.time_limit.left(), 0.0))
         return f"{left} left, {fit} of {len(queued)} queued cells fit"
 
+    def shown_seconds_left(self) -> float | None:
+        """`seconds_left` smoothed over wall time (`smoothed_end`), for the progress line."""
+        left = self.seconds_left()
+        if left is None or left == 0.0:
+            return left
+        now = time.monotonic()
+        self._eta = (smoothed_end(self._eta, now + left, now), now)
+        return max(self._eta[0] - now, 0.0)
+
     def progress_text(self) -> str:
         """'env steps 1,200/4,000, 350 steps/s, ~8 s left'."""
         done, total = self.steps_done()
-        left = self.seconds_left()
+        left = self.shown_seconds_left()
         when = f"~{format_duration(left)} left" if left is not None else "time left unknown"
         return f"env steps {done:,}/{total:,}, {self.steps_per_s():,.0f} steps/s, {when}"
 
