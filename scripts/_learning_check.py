@@ -71,6 +71,12 @@ def work_folders(args: argparse.Namespace, prefix: str) -> tuple[Path, Path]:
     return workdir, args.artifacts or workdir / "artifacts"
 
 
+def run_folders(results: Path) -> list[Path]:
+    """A results folder's run folders (those with a config.yaml: not `skills/`,
+    `skill-progress/` or the suite history beside them), sorted by name."""
+    return sorted(p for p in results.iterdir() if (p / "config.yaml").is_file())
+
+
 def run_and_judge(
     suite: dict[str, Any], workdir: Path, artifacts: Path, margin: float, workers: int = 1
 ) -> int:
@@ -85,7 +91,7 @@ def run_and_judge(
         print(f"a run failed (exit {code}); see {results}", file=sys.stderr)
         return code
     failures = 0
-    for folder in sorted(p for p in results.iterdir() if p.is_dir()):
+    for folder in run_folders(results):
         with (folder / "evals.csv").open() as handle:
             rows = list(csv.DictReader(handle))
         print(f"\n{folder.name}")

@@ -32,7 +32,13 @@ import statistics
 import sys
 from pathlib import Path
 
-from _learning_check import add_common_arguments, run_and_judge, skill_overrides, work_folders
+from _learning_check import (
+    add_common_arguments,
+    run_and_judge,
+    run_folders,
+    skill_overrides,
+    work_folders,
+)
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -85,8 +91,9 @@ def main(argv: list[str] | None = None) -> int:
     # Folders only once the options are known to be good: a bad one writes nothing.
     workdir, artifacts = work_folders(args, "hierarchical_check_")
     code = run_and_judge(suite, workdir, artifacts, args.margin, args.workers)
-    for folder in sorted(p for p in (workdir / "results").iterdir() if (p / "done.json").exists()):
-        print_epochs(folder)
+    for folder in run_folders(workdir / "results"):
+        if (folder / "done.json").exists():
+            print_epochs(folder)
     return code
 
 
