@@ -18,6 +18,7 @@ from algorithms.hierarchical import HierarchicalPPO
 from algorithms.registry import get_algorithm
 from algorithms.skills.config import resolve_skill_config
 from algorithms.skills.model import SkillModel
+from benchmark.check.settings import SMALL_CONFIGS, TINY_SKILL_MODELS
 from benchmark.context import RunContext
 from benchmark.datasets.families import DataFamily
 from benchmark.datasets.format import Demonstrations
@@ -154,21 +155,12 @@ class ToyEnv(gym.Env[np.ndarray, np.ndarray]):
 
 # ---- the on-policy hierarchical family, tiny ---------------------------------------------
 
-TINY_RESKILL_SKILLS: dict[str, Any] = {
-    "dataset_episodes": 12,
-    "epochs": 1,
-    "batch_size": 16,
-    "validation_segments": 50,
-    "encoder_hidden": 32,
-    "decoder_hidden": [32, 32],
-    "flow_hidden": 32,
-}
+TINY_RESKILL_SKILLS: dict[str, Any] = dict(TINY_SKILL_MODELS["reskill"])
+"""The tiny ReSkill skill model `benchmark check` uses: one home, so that a test session's
+artifact store builds it once for the tests and the checks."""
 TINY_HIERARCHICAL: dict[str, Any] = {
     "skills": {"preset": "reskill", "overrides": TINY_RESKILL_SKILLS},
-    "hl_steps_per_epoch": 6,
-    "hidden_sizes": [16, 16],
-    "train_pi_iters": 5,
-    "train_v_iters": 5,
+    **SMALL_CONFIGS["reskill"],
 }
 """A config of ReSkill, DSR, DirectRefinement or NoRefinement that trains in moments."""
 

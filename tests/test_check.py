@@ -24,7 +24,7 @@ from benchmark.check import (
     first_difference,
     make_subject,
 )
-from tests.helpers import SMALL_SAC, TINY_HIERARCHICAL, TINY_RESKILL_SKILLS
+from tests.helpers import SMALL_SAC
 
 BUILTINS = sorted(
     n for n in algorithm_names() if get_algorithm(n).cls.__module__.startswith("algorithms.")
@@ -64,14 +64,15 @@ def test_the_example_plugin_passes(tmp_path, artifacts, fresh):
     assert not failed(run_check("hillclimb", tmp_path, artifacts, fresh))
 
 
-def test_small_configs_are_the_tests_tiny_ones():
-    """The check's small configs and tiny skill models are the tests' own (one artifact store
-    builds each tiny model once per session)."""
-    assert SMALL_CONFIGS["sac"] == {**SMALL_SAC, "learning_starts": 100}
-    hierarchical = {k: v for k, v in TINY_HIERARCHICAL.items() if k != "skills"}
-    assert SMALL_CONFIGS["reskill"] == hierarchical
-    assert TINY_SKILL_MODELS["reskill"] == TINY_RESKILL_SKILLS
+def test_small_configs_name_only_built_ins_and_each_skill_preset_has_a_tiny_model():
+    """The check's small configs (which the tests' tiny hierarchical config is built from, so
+    one artifact store builds each tiny model once per session) name built-in algorithms only,
+    and every skill preset has a tiny model."""
+    from algorithms.skills.config import PRESETS
+
     assert set(SMALL_CONFIGS) <= set(BUILTINS)
+    assert set(TINY_SKILL_MODELS) == set(PRESETS)
+    assert SMALL_CONFIGS["sac"] == {**SMALL_SAC, "learning_starts": 100}
 
 
 # ---- bad input exits 2 ------------------------------------------------------------------
