@@ -1,7 +1,7 @@
 """Every built-in algorithm runs unchanged on a MetaWorld downstream task (skill methods on skills
 learned from the other MetaWorld tasks' expert demonstrations) and on a robosuite task (skills
-learned from the scripted table-top scene), at a tiny budget, and the report builds from the
-runs."""
+learned from the scripted table-top scene; marked slow), at a tiny budget, and the report builds
+from the runs."""
 
 from __future__ import annotations
 
@@ -71,25 +71,33 @@ def test_the_built_ins_are_the_algorithms_this_test_runs():
     assert built_in == set(BUILT_IN)
 
 
-def test_every_algorithm_on_metaworld_and_on_robosuite_then_the_report(write_suite, tmp_path):
-    pytest.importorskip("robosuite")
+# robosuite's steps are the slowest (~100/s): half the budget, so two evaluations, not three. Its
+# half of the test takes most of the time (its scene's data collection and seven cells), so it
+# runs in `tox -e slow`; the default run keeps MetaWorld's, and robosuite's tasks and data
+# family have their own tests (tests/test_robosuite_*.py).
+FAMILIES = [
+    pytest.param("metaworld", "metaworld/assembly-v3", 1000, id="metaworld"),
+    pytest.param("robosuite", "robosuite/Lift", 500, id="robosuite", marks=pytest.mark.slow),
+]
+
+
+@pytest.mark.parametrize(("name", "task", "budget"), FAMILIES)
+def test_every_algorithm_on_the_family_then_the_report(write_suite, tmp_path, name, task, budget):
+    if name == "robosuite":
+        pytest.importorskip("robosuite")
     artifacts = tmp_path / "artifacts"
-    # robosuite's steps are the slowest (~100/s): half the budget, so two evaluations, not three
-    runs = [("metaworld", "metaworld/assembly-v3", 1000), ("robosuite", "robosuite/Lift", 500)]
-    for name, task, budget in runs:
-        results = tmp_path / name
-        path = write_suite(suite(name, task, budget), f"{name}.yaml")
-        # two workers: the seven cells (and the build phase's chains) use both cores of CI
-        stores = ["--results", str(results), "--artifacts", str(artifacts), "--workers", "2"]
-        assert main(["run", str(path), *stores]) == 0
-        rows = finished_rows(results)
-        assert sorted(rows) == sorted(BUILT_IN)
-        for algorithm, evals in rows.items():
-            assert [int(r["step"]) for r in evals] == list(range(0, budget + 1, 500)), algorithm
-            assert all(0.0 <= float(r["success"]) <= 1.0 for r in evals)
-        report = tmp_path / f"report-{name}"
-        assert main(["report", str(results), "--out", str(report)]) == 0
-        assert (report / "index.html").is_file() and (report / "tables" / "cells.csv").is_file()
+    results = tmp_path / name
+    path = write_suite(suite(name, task, budget), f"{name}.yaml")
+    # two workers: the seven cells (and the build phase's chains) use both cores of CI
+    stores = ["--results", str(results), "--artifacts", str(artifacts), "--workers", "2"]
+    assert main(["run", str(path), *stores]) == 0
+    rows = finished_rows(results)
+    assert sorted(rows) == sorted(BUILT_IN)
+    for algorithm, evals in rows.items():
+        assert [int(r["step"]) for r in evals] == list(range(0, budget + 1, 500)), algorithm
+        assert all(0.0 <= float(r["success"]) <= 1.0 for r in evals)
+    report = tmp_path / f"report-{name}"
+    assert main(["report", str(results), "--out", str(report)]) == 0
+    assert (report / "index.html").is_file() and (report / "tables" / "cells.csv").is_file()
     datasets = [p for p in (artifacts / "datasets").iterdir() if p.is_dir()]
-    families = sorted(json.loads((p / "key.json").read_text())["family"] for p in datasets)
-    assert families == ["metaworld", "robosuite"]
+    assert [json.loads((p / "key.json").read_text())["family"] for p in datasets] == [name]
