@@ -1,7 +1,9 @@
-"""The command line: help, list, and the README's worked example of an external algorithm."""
+"""The command line: help, list, the README's worked example of an external algorithm, and the
+manual itself (README.md and docs/): its links resolve and its command synopsis is complete."""
 
 from __future__ import annotations
 
+import argparse
 import importlib.metadata
 import json
 import os
@@ -15,6 +17,8 @@ import pytest
 from benchmark.__main__ import main
 
 REPO = Path(__file__).resolve().parent.parent
+DOC_PAGES = sorted((REPO / "docs").rglob("*.md"))
+"""The manual's pages beside the README."""
 
 
 @pytest.mark.parametrize("command", [["--help"], ["run", "--help"], ["list", "--help"]])
@@ -75,6 +79,75 @@ def test_the_docs_call_the_comparison_in_progress_and_name_no_missing_folder():
         assert "first published comparison" not in text, name
         assert "reports/examples/" not in text, name  # there is none
         assert "reports/manipulation-short/results/" in text, name
+    for page in DOC_PAGES:
+        text = page.read_text()
+        assert "first published comparison" not in text, page
+        assert "reports/examples/" not in text, page
+
+
+def _slug(heading: str) -> str:
+    """The anchor GitHub gives a heading: lower case, punctuation dropped, spaces as hyphens."""
+    return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
+
+
+def _prose(text: str) -> list[str]:
+    """The lines of a Markdown file outside its fenced code blocks."""
+    lines, fenced = [], False
+    for line in text.splitlines():
+        if line.lstrip().startswith("```"):
+            fenced = not fenced
+        elif not fenced:
+            lines.append(line)
+    return lines
+
+
+def _anchors(page: Path) -> set[str]:
+    return {_slug(line.lstrip("#")) for line in _prose(page.read_text()) if line.startswith("#")}
+
+
+def test_every_link_of_the_readme_and_the_docs_resolves():
+    """Each relative Markdown link of README.md and docs/ names a file or folder that exists (and
+    a heading of it, after `#`), and each `docs/<page>.md` named in their text exists."""
+    broken = []
+    for page in [REPO / "README.md", *DOC_PAGES]:
+        prose = "\n".join(_prose(page.read_text()))
+        for target in re.findall(r"\]\(([^)\s]+)\)", prose):
+            if re.match(r"[a-z]+:", target):
+                continue  # a web address
+            path, _, anchor = target.partition("#")
+            resolved = (page.parent / path).resolve() if path else page
+            if not resolved.exists():
+                broken.append(f"{page.relative_to(REPO)}: {target}")
+            elif anchor and resolved.suffix == ".md" and anchor not in _anchors(resolved):
+                broken.append(f"{page.relative_to(REPO)}: {target} (no such heading)")
+        for named in re.findall(r"(?<![\w./-])docs/[\w./-]*\w\.md", prose):
+            if not (REPO / named).is_file():
+                broken.append(f"{page.relative_to(REPO)}: {named}")
+    assert not broken, broken
+
+
+def test_the_readme_links_every_docs_page():
+    readme = (REPO / "README.md").read_text()
+    linked = {(REPO / target).resolve() for target in re.findall(r"\]\((docs/[^)#\s]+)", readme)}
+    assert [p for p in DOC_PAGES if p.resolve() not in linked] == []
+
+
+def test_the_command_synopsis_names_every_option_of_every_command():
+    """docs/commands.md's synopsis lists each command with exactly the options its parser takes."""
+    from benchmark.__main__ import _parser
+
+    [commands] = [a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    text = (REPO / "docs" / "commands.md").read_text()
+    synopsis = text.split("```bash\n", 1)[1].split("```", 1)[0]
+    listed = {}
+    for line in synopsis.splitlines():
+        name = line.split()[3]  # python -m benchmark NAME ...
+        listed[name] = set(re.findall(r"(?<![\w-])--[a-z][a-z-]*", line))
+    taken = {
+        name: {o for a in sub._actions for o in a.option_strings if o.startswith("--")} - {"--help"}
+        for name, sub in commands.choices.items()
+    }
+    assert listed == taken
 
 
 def test_workers_must_be_positive(tmp_path, capsys):
