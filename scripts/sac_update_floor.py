@@ -4,7 +4,7 @@
 
 Prints, as medians of rounds that interleave the three (so that a change of machine load affects
 all alike), the time of 16 matmuls of 256×256×256 (what one update does: see
-`algorithms/common/sac_core.py`), of our `SACCore.update` at batch 256 with 256-256 networks on
+`algorithms/common/sac_kernels.py`), of our `SACCore.update` at batch 256 with 256-256 networks on
 Pendulum's spaces, and of Stable-Baselines3's `train(gradient_steps=1)` with the same settings;
 then update / floor (the target is ≤ 2.0) and SB3 / ours. With `--profile`, also a torch profiler
 table of where an update's time goes. A diagnostic: `benchmarks/bench_sac_throughput.py` is the

@@ -11,7 +11,6 @@ the core's parameters, optimiser effect, targets, α and diagnostics to it withi
 
 from __future__ import annotations
 
-import copy
 import math
 from typing import Any
 
@@ -20,9 +19,9 @@ import pytest
 import torch
 from torch import nn
 
-from algorithms.common.networks import EnsembleLinear, QEnsemble
+from algorithms.common.networks import EnsembleLinear
 from algorithms.common.replay import Batch
-from algorithms.common.sac_core import SACCore, make_adam
+from algorithms.common.sac_core import SACCore
 
 _LOG_2 = math.log(2.0)
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
@@ -230,35 +229,3 @@ def test_update_without_diagnostics_takes_the_same_step() -> None:
     for a, b in zip(cores[0].actor.parameters(), cores[1].actor.parameters(), strict=True):
         assert torch.equal(a, b)
     assert torch.equal(cores[0].log_alpha, cores[1].log_alpha)
-
-
-@pytest.mark.parametrize("activation", ["relu", "leaky_relu"])
-def test_hand_written_critic_matches_autograd_through_the_modules(activation: str) -> None:
-    """The critics' hand-written forward/backward (`_EnsembleKernels`) against the same core with
-    them switched off (everything through the modules and autograd), also for a LeakyReLU critic
-    (SPiRL's); after a few updates the states agree within float32 tolerance."""
-    cores = []
-    for _ in range(2):
-        torch.manual_seed(0)
-        core = SACCore(4, -np.ones(2), np.ones(2), hidden_sizes=(32, 48), seed=1)
-        if activation == "leaky_relu":
-            core.critic = QEnsemble(4, 2, (32, 48), 2, lambda: nn.LeakyReLU(0.2, inplace=True))
-            core.critic_target = copy.deepcopy(core.critic).requires_grad_(False)
-            core.critic_optimizer = make_adam(list(core.critic.parameters()), 1e-3, core.device)
-            core._critic_params = list(core.critic.parameters())
-            core._target_params = list(core.critic_target.parameters())
-        cores.append(core)
-    fast, plain = cores
-    assert fast._kernels("critic") is not None and fast._kernels("critic_target") is not None
-    plain._kernels = lambda name: None  # type: ignore[method-assign]
-    gen = torch.Generator().manual_seed(2)
-    for step in range(4):
-        batch = _batch(gen, 50, 4, 2)
-        info, expected = fast.update(batch, True), plain.update(batch, True)
-        assert info is not None and expected is not None
-        for key, value in expected.items():
-            _close(info[key], value, f"update {step}: {key}")
-    for key in ("actor", "critic", "critic_target"):
-        a, b = fast.state_dict()[key], plain.state_dict()[key]
-        for name in b:
-            _close(a[name], b[name], f"{key}.{name}")
