@@ -78,6 +78,38 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
+def build_algorithm(
+    cls: type[Algorithm],
+    config: AlgorithmConfig,
+    task_name: str,
+    env: gym.Env,
+    seed: int,
+    device: torch.device,
+    skills: Callable[[], Any],
+) -> Algorithm:
+    """A cell's algorithm on its training env's spaces, as a run builds it (the cost model's
+    probe too, so that it times what a run trains).
+
+    Args:
+        cls: the algorithm's class (its registry entry's).
+        config: its config.
+        task_name: the cell's task (named where its spaces are not Box).
+        env: the training env.
+        seed: the run's seed.
+        device: where the algorithm computes.
+        skills: gives the skill model; called only where the class `needs_skills`.
+
+    Returns:
+        The algorithm. Raises TypeError where the env's spaces are not Box.
+    """
+    obs_space, act_space = env.observation_space, env.action_space
+    if not (isinstance(obs_space, gym.spaces.Box) and isinstance(act_space, gym.spaces.Box)):
+        raise TypeError(f"task {task_name!r} must have Box spaces, has {obs_space}, {act_space}")
+    if cls.needs_skills:
+        return cls(config, obs_space, act_space, seed, device, skills=skills())
+    return cls(config, obs_space, act_space, seed, device)
+
+
 def run_cell(
     resolved: ResolvedRun,
     folder: Path,
@@ -218,16 +250,15 @@ class _Session:
         seed_everything(self.seed)
         self.env = BudgetEnv(task.make_env(), self.budget, self.seed)
         self.eval_env = task.make_env()
-        obs_space, act_space = self.env.observation_space, self.env.action_space
-        if not (isinstance(obs_space, gym.spaces.Box) and isinstance(act_space, gym.spaces.Box)):
-            raise TypeError(
-                f"task {task.name!r} must have Box spaces, has {obs_space}, {act_space}"
-            )
-        if entry.cls.needs_skills:
-            skills = self._skill_model(task, config, device)
-            self.algo = entry.cls(config, obs_space, act_space, self.seed, device, skills=skills)
-        else:
-            self.algo = entry.cls(config, obs_space, act_space, self.seed, device)
+        self.algo = build_algorithm(
+            entry.cls,
+            config,
+            task.name,
+            self.env,
+            self.seed,
+            device,
+            lambda: self._skill_model(task, config, device),
+        )
 
     def _finish(self, keep_checkpoint: bool) -> None:
         """Write done.json (with the checksums of the run's files); drop the checkpoint."""

@@ -285,13 +285,13 @@ def test_dry_run_wall_time_lines_each_keep_to_one_load_condition(tmp_path):
 
 
 def test_probe_cache_is_keyed_by_host(monkeypatch, tmp_path):
-    from benchmark import cost
+    from benchmark.cost import probe_cache
 
     cells = expand(load_suite_dict(small_suite(), tmp_path))
-    shape = cost.env_shape(cells[0].task)
-    key = cost.algorithm_key(cells[0], shape)
-    monkeypatch.setattr(cost, "host_name", lambda: "elsewhere")
-    assert cost.algorithm_key(cells[0], shape) != key
+    shape = probe_cache.env_shape(cells[0].task)
+    key = probe_cache.algorithm_key(cells[0], shape)
+    monkeypatch.setattr(probe_cache, "host_name", lambda: "elsewhere")
+    assert probe_cache.algorithm_key(cells[0], shape) != key
 
 
 def load_suite_dict(content: dict[str, Any], folder: Path) -> Any:
