@@ -15,7 +15,7 @@ if TYPE_CHECKING:
     from benchmark.resolved import ResolvedRun
     from benchmark.runner import RunOptions, RunResult
     from benchmark.spec import Suite
-    from benchmark.store import SuiteRecord
+    from benchmark.store import PreparedResults
     from benchmark.tasks import TaskSpec
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -210,7 +210,6 @@ def _add_list_command(commands: Any) -> None:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from benchmark.plan import before_first_update, expand
-    from benchmark.runner import RunOptions
     from benchmark.spec import SuiteError, load_suite
 
     if args.workers is not None and args.workers < 1:
@@ -233,8 +232,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.dry_run:
         return _dry_run(selected, results, args)
     prepared = _prepare_results(results, suite, cells, args)
-    if prepared is not None:
-        return prepared
+    if not prepared.ready:
+        return EXIT_FAILED if prepared.error is not None else EXIT_BAD_INPUT
+    from benchmark.runner import RunOptions  # torch: not before the suite is validated
+
     # absolute: pool workers and Ray nodes may not share this process's working directory
     options = RunOptions(suite.checkpoint.keep, args.artifacts.resolve())
     try:
@@ -254,7 +255,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_FAILED
-    return _report_launch(summary, selected, results, args.modified_left, _resume_command(args))
+    return _report_launch(summary, selected, results, prepared.modified, _resume_command(args))
 
 
 def _selected_cells(cells: Sequence[ResolvedRun], args: argparse.Namespace) -> list[ResolvedRun]:
@@ -412,32 +413,12 @@ def _report_time_limit(summary: Summary, work_left: bool, resume: str) -> None:
         print(f"resume with: {resume}")
 
 
-REPLACED = "replaced"
-
-
 def _prepare_results(
     results: Path, suite: Suite, cells: Sequence[ResolvedRun], args: argparse.Namespace
-) -> int | None:
-    """Create the results folder and write its suite.json (None), or say why not (an exit code).
-
-    A results folder keeps the history of its suites: suite.json is the latest suite run into
-    it; an earlier, different one is moved to suite-history/ first, never lost, and its runs stay
-    on disk (`status` and the report name them). Another suite (by name) is refused without
-    --replace-suite. Finished cells modified since they finished are moved to replaced/ and
-    rerun with --rerun-modified, and reported otherwise (`args.modified_left`).
-
-    Args:
-        results: the results folder.
-        suite: the validated suite.
-        cells: its cells.
-        args: the `run` command's arguments.
-
-    Returns:
-        None when the folder is ready; else the exit code (nothing was run).
-    """
-    import datetime
-
-    from benchmark.store import SuiteCell, SuiteRecord
+) -> PreparedResults:
+    """`benchmark.store.prepare_results` for this command's suite and flags, with what it did
+    (or why it stopped) printed."""
+    from benchmark.store import SUITE_HISTORY, SuiteCell, SuiteRecord, prepare_results
 
     record = SuiteRecord(
         suite=suite.model_dump(mode="json"),
@@ -445,76 +426,36 @@ def _prepare_results(
         set_values=list(args.set_values),
         cells=[SuiteCell.of(c) for c in cells],
     )
-    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
-    args.modified_left = []
-    try:
-        results.mkdir(parents=True, exist_ok=True)
-        if not _replace_record(results, record, stamp, args.replace_suite):
-            return EXIT_BAD_INPUT
-        record.write(results)
-        args.modified_left = _set_aside_modified(results, cells, stamp, args.rerun_modified)
-    except OSError as error:
-        print(f"cannot write the results folder {results}: {error}", file=sys.stderr)
-        return EXIT_FAILED
-    return None
-
-
-def _replace_record(results: Path, record: SuiteRecord, stamp: str, replace: bool) -> bool:
-    """Make way for `record` in a results folder: False if it holds another suite (by name) and
-    `replace` is not given; a different suite.json there is kept in its suite history."""
-    from benchmark.store import SUITE_HISTORY, SuiteRecord, SuiteRecordError, keep_in_history
-
-    try:
-        previous: SuiteRecord | None = SuiteRecord.read(results)
-    except FileNotFoundError:
-        return True
-    except SuiteRecordError:
-        previous = None  # unreadable: kept in the history all the same
-    old_name = previous.name if previous is not None else None
-    if old_name not in (None, record.name) and not replace:
+    prepared = prepare_results(
+        results,
+        record,
+        cells,
+        replace_suite=args.replace_suite,
+        rerun_modified=args.rerun_modified,
+    )
+    if prepared.other_suite is not None:
         print(
-            f"{results} holds the results of suite {old_name!r}, not {record.name!r}: "
+            f"{results} holds the results of suite {prepared.other_suite!r}, not {record.name!r}: "
             "run it into another folder (--results), or pass --replace-suite (the "
             f"old suite.json is then kept in {SUITE_HISTORY}/, its runs stay on disk)",
             file=sys.stderr,
         )
-        return False
-    if previous is None or not previous.same_plan(record):
-        kept = keep_in_history(results, stamp)
+    if prepared.history is not None:
         print(
             f"note: the suite differs from the one last run into {results}; that "
-            f"suite.json is kept as {kept}, and its runs stay on disk (`status` lists "
+            f"suite.json is kept as {prepared.history}, and its runs stay on disk (`status` lists "
             "them as not in the suite)",
             file=sys.stderr,
         )
-    return True
-
-
-def _set_aside_modified(
-    results: Path, cells: Sequence[ResolvedRun], stamp: str, rerun: bool
-) -> list[str]:
-    """Finished cells whose files changed since they finished: with `rerun`, their folders are
-    moved to replaced/ (so that they run again) and none is returned; else their names."""
-    from benchmark.store import RunFolder
-
-    left = []
-    for cell in cells:
-        run = RunFolder(cell.folder(results))
-        changed = run.modified_files()
-        if not changed:
-            continue
-        if not rerun:
-            left.append(cell.folder_name)
-            continue
-        aside = results / REPLACED / f"{cell.folder_name}-{stamp}"
-        aside.parent.mkdir(exist_ok=True)
-        os.replace(run.path, aside)
+    for aside in prepared.set_aside:
         print(
-            f"rerunning {cell.folder_name} (modified: {', '.join(changed)}; the old "
-            f"folder is kept as {aside})",
+            f"rerunning {aside.folder} (modified: {', '.join(aside.changed)}; the old "
+            f"folder is kept as {aside.kept})",
             file=sys.stderr,
         )
-    return left
+    if prepared.error is not None:
+        print(f"cannot write the results folder {results}: {prepared.error}", file=sys.stderr)
+    return prepared
 
 
 def _dry_run(cells: Sequence[ResolvedRun], results: Path, args: argparse.Namespace) -> int:

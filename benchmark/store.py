@@ -3,6 +3,7 @@
     results/<suite>/
         suite.json         the suite last run into the folder and its cells (`SuiteRecord`)
         suite-history/     earlier, different suite.json files (`keep_in_history`)
+        replaced/          finished runs modified since, moved aside to rerun (`prepare_results`)
         skills/<hash>/     the skill models its runs used (`benchmark.results_skills`)
     results/<suite>/<run-dir>/
         config.yaml        the resolved run (`benchmark.resolved.ResolvedRun`): algorithm and full
@@ -28,6 +29,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import datetime
 import hashlib
 import io
 import json
@@ -35,7 +37,7 @@ import os
 import shutil
 import tempfile
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -559,3 +561,113 @@ def keep_in_history(results: Path, stamp: str) -> Path:
     kept.parent.mkdir(exist_ok=True)
     os.replace(path, kept)
     return kept
+
+
+# ---- preparing a results folder for a run --------------------------------------------------------
+
+REPLACED = "replaced"
+"""Where `prepare_results` moves the folders of finished runs modified since, to rerun them."""
+
+
+@dataclass(frozen=True)
+class SetAside:
+    """A finished run modified since it finished, whose folder was moved aside to rerun it."""
+
+    folder: str
+    """The run folder's name."""
+    changed: list[str]
+    """Its files that changed (`RunFolder.modified_files`)."""
+    kept: Path
+    """Where the old folder is kept: `replaced/<folder>-<stamp>`."""
+
+
+@dataclass(frozen=True)
+class PreparedResults:
+    """What `prepare_results` did to a results folder, or why it stopped."""
+
+    other_suite: str | None = None
+    """The name of the other suite the folder holds, when it refused to run into it (then it
+    changed nothing)."""
+    history: Path | None = None
+    """Where the folder's previous, different suite.json was kept (`keep_in_history`)."""
+    set_aside: list[SetAside] = field(default_factory=list)
+    """The modified finished runs moved aside to rerun (with `rerun_modified`)."""
+    modified: list[str] = field(default_factory=list)
+    """The folders of modified finished runs left as they are (without `rerun_modified`)."""
+    error: OSError | None = None
+    """The failed write that stopped it midway (what it did before is listed all the same)."""
+
+    @property
+    def ready(self) -> bool:
+        """Whether the folder is ready for the run."""
+        return self.other_suite is None and self.error is None
+
+
+def prepare_results(
+    results: Path,
+    record: SuiteRecord,
+    cells: Sequence[ResolvedRun],
+    *,
+    replace_suite: bool = False,
+    rerun_modified: bool = False,
+) -> PreparedResults:
+    """Make a results folder ready for a run of `record`: create it and write its suite.json.
+
+    A results folder keeps the history of its suites: suite.json is the latest suite run into it;
+    an earlier, different one is moved to suite-history/ first, never lost, and its runs stay on
+    disk (`status` and the report name them). Another suite (by name) is refused unless
+    `replace_suite`. Finished cells modified since they finished are moved to replaced/ (so that
+    they run again) with `rerun_modified`, and listed otherwise.
+
+    Args:
+        results: the results folder (created if missing).
+        record: the suite about to run into it.
+        cells: the suite's cells (`record.cells` as planned runs).
+        replace_suite: run into a folder that holds another suite (by name).
+        rerun_modified: move modified finished runs aside instead of listing them.
+
+    Returns:
+        What was done; not `ready` if the folder holds another suite (nothing was changed) or a
+        write failed (its `error`, after what was done before it).
+    """
+    stamp = datetime.datetime.now(datetime.UTC).strftime("%Y%m%dT%H%M%SZ")
+    history: Path | None = None
+    set_aside: list[SetAside] = []
+    modified: list[str] = []
+    try:
+        results.mkdir(parents=True, exist_ok=True)
+        keep, other_suite = _make_way(results, record, replace_suite)
+        if other_suite is not None:
+            return PreparedResults(other_suite=other_suite)
+        if keep:
+            history = keep_in_history(results, stamp)
+        record.write(results)
+        for cell in cells:
+            run = RunFolder(cell.folder(results))
+            changed = run.modified_files()
+            if changed and not rerun_modified:
+                modified.append(cell.folder_name)
+            elif changed:
+                kept = results / REPLACED / f"{cell.folder_name}-{stamp}"
+                kept.parent.mkdir(exist_ok=True)
+                os.replace(run.path, kept)
+                set_aside.append(SetAside(cell.folder_name, changed, kept))
+    except OSError as error:
+        return PreparedResults(history=history, set_aside=set_aside, error=error)
+    return PreparedResults(history=history, set_aside=set_aside, modified=modified)
+
+
+def _make_way(results: Path, record: SuiteRecord, replace: bool) -> tuple[bool, str | None]:
+    """Whether the folder's suite.json goes to the history before `record` replaces it (it is
+    another plan, or unreadable), and the name of the other suite it holds if that refuses the
+    replacement (without `replace`)."""
+    try:
+        previous: SuiteRecord | None = SuiteRecord.read(results)
+    except FileNotFoundError:
+        return False, None
+    except SuiteRecordError:
+        previous = None  # unreadable: kept in the history all the same
+    held = previous.name if previous is not None else None
+    if held not in (None, record.name) and not replace:
+        return False, held
+    return previous is None or not previous.same_plan(record), None
