@@ -41,6 +41,7 @@ from typing import Any
 from benchmark.artifacts import MANIFEST, CorruptArtifact, content_hash, verify
 from benchmark.status import RUNNING_WINDOW_S, StatusError, cell_status, read_suite_record
 from benchmark.store import (
+    REPLACED,
     SUITE_HISTORY,
     SUITE_RECORD,
     RunFolder,
@@ -52,8 +53,6 @@ from benchmark.store import (
 EXIT_OK, EXIT_WRITE_FAILED, EXIT_REFUSED = 0, 1, 2
 SKILLS = "skills"
 """Where a results folder keeps the skill models its runs used: `skills/<hash>/`."""
-REPLACED = "replaced"
-"""Where an unfinished run folder goes when a finished copy takes its place (as in `run`)."""
 WALL_TIME = "wall_time"
 """The one column of evals.csv that measures the machine (`verify` leaves it out too)."""
 

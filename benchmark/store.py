@@ -566,7 +566,8 @@ def keep_in_history(results: Path, stamp: str) -> Path:
 # ---- preparing a results folder for a run --------------------------------------------------------
 
 REPLACED = "replaced"
-"""Where `prepare_results` moves the folders of finished runs modified since, to rerun them."""
+"""Where a results folder keeps run folders set aside: finished runs modified since
+(`prepare_results`, to rerun them), or unfinished ones a merged finished copy replaced."""
 
 
 @dataclass(frozen=True)
