@@ -66,7 +66,8 @@ of the paper, not from the discussion: unconfirmed.
    decoder(s, z), so that a_dec + 1·increment is the copy's action, and it starts at exactly the
    frozen decoder's actions.
 
-The ablations are configurations of this class, registered by preset (not copies):
+The ablations are configurations of this class, registered by preset (not copies; the entries:
+`algorithms.builtin`, the config: `algorithms.configs.DSRConfig`):
 `direct_refinement` and `direct_refinement_decoder` (point 7; no RND), and `no_refinement`
 (refinement "none": the frozen skills alone, no residual).
 """
@@ -74,68 +75,18 @@ The ablations are configurations of this class, registered by preset (not copies
 from __future__ import annotations
 
 import copy
-from typing import Annotated, Literal
 
 import numpy as np
 import torch
-from pydantic import Field
 from torch import nn
 
-from algorithms.base import HiddenSizes, PositiveFloat, PositiveInt, TrainContext
+from algorithms.base import TrainContext
 from algorithms.common.numpy_mlp import NumpyMLP
 from algorithms.common.ppo import GaussianPolicy, normalize
 from algorithms.common.rnd import RND, NumpyRND, refinement_weight
-from algorithms.hierarchical import (
-    COST_HINTS,
-    HierarchicalPPO,
-    HierarchicalPPOConfig,
-    WeightFn,
-)
-from algorithms.registry import register_algorithm
+from algorithms.configs import DSRConfig
+from algorithms.hierarchical import HierarchicalPPO, WeightFn
 from algorithms.skills.vae import ClosedLoopDecoder
-
-
-class DSRConfig(HierarchicalPPOConfig):
-    """Hyper-parameters of DSR (the on-policy core's defaults are ReSkill's; see the docstring)."""
-
-    refinement: Literal["rnd", "direct", "decoder", "none"] = "rnd"
-    """rnd: w from the RND error (DSR); direct: w ≡ 1 on the residual (DirectRefinement); decoder:
-    a fine-tuned copy of the decoder (DirectRefinement, second reading; ours: point 7); none: no
-    residual (NoRefinement, the frozen skills)."""
-    ta_discount: Literal["gamma_h", "gamma"] = "gamma_h"
-    """The TA-MDP discount per skill: γ^h for a skill of h steps (DSR: γ̃ = γ^H), or γ (ablation)."""
-    ta_reward: Literal["sum", "discounted"] = "sum"
-    """A skill's TA-MDP reward: Σ_{j<h} r_{t+j} (SPiRL, ReSkill; DSR changes only the discount, our
-    reading: point 2), or Σ_{j<h} γ^j r_{t+j} (ours)."""
-    rnd_c: float = 0.4
-    """c, the RND error at which w = ½ (DSR's Fig. 9 sweeps 0.2 to 0.6, unconfirmed; ours: the
-    middle)."""
-    rnd_k: Annotated[float, Field(lt=0)] = -300.0
-    """k < 0, the mapping's steepness (DSR's Fig. 9 sweeps −400 to −200, unconfirmed; ours: the
-    middle)."""
-    rnd_hidden_sizes: HiddenSizes = (64, 64)
-    """Hidden widths of the RND target and predictor, ReLU (ours)."""
-    rnd_out_dim: PositiveInt = 16
-    """Output size of the RND networks (ours)."""
-    rnd_target_scale: PositiveFloat = 10.0
-    """Multiplier of the target's outputs (ours): an untrained predictor's error on standard-normal
-    inputs is then 0.9 to 1.7 (seeds 0-4), above c, so new pairs start unrefined (with 1: 0.02)."""
-    rnd_error_scale: Literal["first_epoch", "epoch_mean", "fixed"] = "first_epoch"
-    """first_epoch: e over the predictor's mean error on the first epoch's pairs after its update,
-    then frozen (DSR: set "using a small number of online experiences"); epoch_mean: recalibrated
-    after every update (ours); fixed: the raw error (ours). See the docstring, point 6."""
-    rnd_input_norm: Literal["running", "skill_model"] = "running"
-    """running: s whitened by running statistics of the RND's inputs, clipped to ±`rnd_input_clip`,
-    z as it is (RND, Burda et al.: the observation only); skill_model: s normalised as the skill
-    model does (ours, earlier: the raw observation under the presets)."""
-    rnd_input_clip: PositiveFloat = 5.0
-    """The normalised observation is clipped to ±this (RND, Burda et al.: 5)."""
-    rnd_lr: PositiveFloat = 1e-3
-    """Adam learning rate of the RND predictor (ours)."""
-    rnd_epochs: PositiveInt = 1
-    """Shuffled passes over each epoch's (s, z) pairs to train the predictor (ours)."""
-    rnd_batch_size: PositiveInt = 256
-    """Minibatch size of the predictor's training (ours)."""
 
 
 class DecoderIncrement(nn.Module):
@@ -334,30 +285,3 @@ class DSR(HierarchicalPPO):
         if first or cfg.rnd_error_scale == "epoch_mean":
             rnd.calibrate(pairs)
         info["rnd_error_scale"] = float(rnd.error_scale)
-
-
-register_algorithm(
-    "dsr",
-    **COST_HINTS,
-)(DSR)
-register_algorithm(
-    "direct_refinement",
-    preset={"refinement": "direct"},
-    summary="DirectRefinement (residual reading): DSR with the residual at weight 1 (no RND).",
-    **COST_HINTS,
-)(DSR)
-register_algorithm(
-    "direct_refinement_decoder",
-    preset={"refinement": "decoder"},
-    summary=(
-        "DirectRefinement (decoder reading): DSR fine-tuning a copy of the skill decoder as its "
-        "low-level policy, no residual network, no RND."
-    ),
-    **COST_HINTS,
-)(DSR)
-register_algorithm(
-    "no_refinement",
-    preset={"refinement": "none"},
-    summary="NoRefinement: DSR with the frozen skills alone (no residual).",
-    **COST_HINTS,
-)(DSR)

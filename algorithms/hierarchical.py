@@ -25,21 +25,16 @@ from __future__ import annotations
 import copy
 from abc import abstractmethod
 from collections.abc import Callable, Mapping
-from typing import Annotated, Any
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch
-from pydantic import Field
 from torch import nn
 
 from algorithms.base import (
     Algorithm,
     AlgorithmConfig,
-    HiddenSizes,
-    PositiveFloat,
-    PositiveFraction,
-    PositiveInt,
     TrainContext,
 )
 from algorithms.common.numpy_mlp import NumpyMLP
@@ -51,66 +46,13 @@ from algorithms.common.ppo import (
     value_update,
 )
 from algorithms.common.seeding import seed_streams, seeded_init
-from algorithms.skills.config import SkillSelection
+from algorithms.configs import HierarchicalPPOConfig
 from algorithms.skills.model import SkillModel, frozen_closed_loop_model
 from algorithms.skills.priors import NumpyInverse
 from algorithms.skills.vae import ClosedLoopDecoder
 
 # How a skill's transition ends its episode (the `end` column of the rollout).
 RUNNING, TERMINATED, TRUNCATED = 0, 1, 2
-
-
-class HierarchicalPPOConfig(AlgorithmConfig):
-    """Fields shared by the on-policy hierarchical algorithms. Defaults are ReSkill's
-    (krishanrana/reskill `configs/rl/*/config.yaml`, `rl/agents/ppo_core.py`), which DSR's paper
-    does not replace: we use them for DSR too (ours)."""
-
-    skills: SkillSelection = Field(default_factory=lambda: SkillSelection(preset="reskill"))
-    """The skill model: preset + overrides (ReSkill: its VAE and Real-NVP prior, preset reskill)."""
-    hl_steps_per_epoch: PositiveInt = 3000
-    """High-level steps collected per epoch before each update (ReSkill: 3000, summed over its 15
-    MPI workers, 200 each); the epoch runs on to its episode's end."""
-    gamma: PositiveFraction = 0.99
-    """Discount per env step γ (ReSkill: 0.99)."""
-    lam: Annotated[float, Field(ge=0, le=1)] = 0.97
-    """GAE λ (ReSkill: 0.97)."""
-    hidden_sizes: HiddenSizes = (64, 64)
-    """Hidden widths of every policy and value MLP, tanh (ReSkill: hid 64, l 2)."""
-    init_log_std: float = -0.5
-    """Initial log-std of the Gaussian policies (ReSkill: −0.5)."""
-    std_bounds: tuple[PositiveFloat, PositiveFloat] = (0.2, 1.0)
-    """The policies' std is clipped to this range (ReSkill: [0.2, 1])."""
-    clip_ratio: PositiveFloat = 0.3
-    """PPO's clip ε, both levels (ReSkill: 0.3)."""
-    pi_lr: PositiveFloat = 1e-4
-    """Adam learning rate of the policies (ReSkill: 1e-4)."""
-    vf_lr: PositiveFloat = 1e-3
-    """Adam learning rate of the value functions (ReSkill: 1e-3)."""
-    train_pi_iters: PositiveInt = 180
-    """Most full-batch policy steps per epoch (ReSkill: 180)."""
-    train_v_iters: PositiveInt = 180
-    """Full-batch value steps per epoch (ReSkill: 180)."""
-    hl_target_kl: PositiveFloat = 0.3
-    """High-level PPO stops early past 1.5× this approximate KL (ReSkill: 0.3)."""
-    residual_target_kl: PositiveFloat = 0.9
-    """Residual PPO stops early past 1.5× this approximate KL (ReSkill: 0.9)."""
-    clip_actions: bool = True
-    """Clip the executed action to the action box (ours; the Fetch envs clip to it as well)."""
-
-
-def _first_epoch_env_steps(config: Any) -> int:
-    """The env steps of the first epoch, which acts without any update yet."""
-    return int(config.hl_steps_per_epoch * config.skills.resolve().horizon)
-
-
-COST_HINTS: dict[str, Any] = {
-    "probe_overrides": {"hl_steps_per_epoch": 100},
-    "probe_steps": 1000,
-    "warmup_env_steps": _first_epoch_env_steps,
-}
-"""The registry's cost hints, the same for every algorithm on this core
-(`register_algorithm(..., **COST_HINTS)`): a cost probe takes epochs of 100 skills, so that an
-update falls within its 1,000 timed steps, and the first epoch runs at the acting rate."""
 
 
 class SkillRollout:

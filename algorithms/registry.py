@@ -11,6 +11,12 @@ preset={...})(DSR)`. Per-task defaults from the papers go in `task_defaults`; a 
 apply on top of them. Packages outside this repository register through the entry-point group
 `benchmark.algorithms` (see README, "Adding an algorithm").
 
+The built-in algorithms (`algorithms.builtin`) are declared instead, by where their class is:
+`declare_algorithm("sac", "algorithms.sac:SAC", SACConfig, ...)` gives the entry its config class
+(torch-free, `algorithms.configs`) at once and imports the class's module, and torch with it, on
+the first use of `entry.cls`. Validating a suite reads only the config class, the preset, the
+per-task defaults and `needs_skills`, so it imports no torch (`tests/test_validation_imports.py`).
+
 An entry may carry a cost hint (`probe_overrides`, `probe_steps`, `warmup_env_steps`): how
 `benchmark.cost` times the algorithm's training with a probe of a few thousand env steps when its
 updates start late (a warm-up) or come rarely (an epoch of 30,000 env steps). Without one, the
@@ -19,6 +25,8 @@ probe times the cell's own config for `DEFAULT_PROBE_STEPS` env steps.
 
 from __future__ import annotations
 
+import functools
+import importlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, TypeVar
@@ -71,7 +79,12 @@ class CostHint:
 @dataclass(frozen=True)
 class AlgorithmEntry:
     name: str
-    cls: type[Algorithm]
+    target: type[Algorithm] | str
+    """The algorithm's class, or where it is: "module:Class", imported on first use of `cls`."""
+    config_class: type[AlgorithmConfig]
+    """The class's `config_class` (known without importing the class: validation needs only it)."""
+    needs_skills: bool = False
+    """The class's `needs_skills`: whether the harness builds a skill model for it."""
     preset: Mapping[str, Any] = field(default_factory=dict)
     """Config values that define this entry; a suite may not override them."""
     task_defaults: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
@@ -81,9 +94,35 @@ class AlgorithmEntry:
     cost_hint: CostHint = field(default_factory=CostHint)
     """How a short probe times this entry's training (`benchmark.cost`)."""
 
+    @functools.cached_property
+    def cls(self) -> type[Algorithm]:
+        """The algorithm's class; a declared one is imported here (its module imports torch).
+
+        Raises TypeError when the class is not what the entry says (its config class or its
+        `needs_skills` differ: a bug of the declaration)."""
+        if not isinstance(self.target, str):
+            return self.target
+        module, _, qualname = self.target.partition(":")
+        found: Any = importlib.import_module(module)
+        for part in qualname.split("."):
+            found = getattr(found, part)
+        if not (isinstance(found, type) and issubclass(found, Algorithm)):
+            raise TypeError(f"{self.name!r}: {self.target!r} is not an Algorithm subclass")
+        declared = (self.config_class, self.needs_skills)
+        actual = (getattr(found, "config_class", None), found.needs_skills)
+        if actual != declared:
+            raise TypeError(
+                f"{self.name!r} is declared with config class and needs_skills {declared}, but "
+                f"{self.target} has {actual}"
+            )
+        return found
+
     @property
-    def config_class(self) -> type[AlgorithmConfig]:
-        return self.cls.config_class
+    def class_name(self) -> str:
+        """The class's name, without importing it."""
+        if isinstance(self.target, str):
+            return self.target.rpartition(":")[2].rpartition(".")[2]
+        return self.target.__name__
 
     @property
     def description(self) -> str:
@@ -101,7 +140,7 @@ class AlgorithmEntry:
         if clash:
             raise ValueError(
                 f"{clash[0]!r} is fixed by the {self.name!r} entry ({self.preset[clash[0]]!r}); "
-                f"use the base algorithm {self.cls.__name__!r} to vary it"
+                f"use the base algorithm {self.class_name!r} to vary it"
             )
         values: dict[str, Any] = {}
         if task is not None:
@@ -114,8 +153,8 @@ class AlgorithmEntry:
 ALGORITHMS: Registry[AlgorithmEntry] = Registry(
     "algorithm",
     "benchmark.algorithms",
-    # Modules that register the built-in algorithms when imported.
-    builtin_modules=("algorithms.sac", "algorithms.spirl", "algorithms.reskill", "algorithms.dsr"),
+    # The module that declares the built-in algorithms when imported (it imports no torch).
+    builtin_modules=("algorithms.builtin",),
 )
 
 
@@ -140,16 +179,60 @@ def register_algorithm(
             raise TypeError(f"{cls.__name__} must set `config_class`")
         hint = CostHint(dict(probe_overrides or {}), probe_steps, warmup_env_steps)
         entry = AlgorithmEntry(
-            name, cls, dict(preset or {}), dict(task_defaults or {}), summary, hint
+            name,
+            cls,
+            cls.config_class,
+            cls.needs_skills,
+            dict(preset or {}),
+            dict(task_defaults or {}),
+            summary,
+            hint,
         )
-        # A preset, task default or cost hint that does not validate is a bug: fail at import,
-        # not mid-suite.
-        for task in [None, *entry.task_defaults]:
-            hint.probe_config(entry.make_config({}, task))
-        ALGORITHMS.add(name, entry)
+        _add(entry)
         return cls
 
     return decorate
+
+
+def declare_algorithm(
+    name: str,
+    target: str,
+    config_class: type[AlgorithmConfig],
+    *,
+    needs_skills: bool = False,
+    preset: Mapping[str, Any] | None = None,
+    task_defaults: Mapping[str, Mapping[str, Any]] | None = None,
+    summary: str | None = None,
+    probe_overrides: Mapping[str, Any] | None = None,
+    probe_steps: int = DEFAULT_PROBE_STEPS,
+    warmup_env_steps: Callable[[Any], int] = _no_warmup,
+) -> AlgorithmEntry:
+    """Add an algorithm to the registry by where its class is, `target` = "module:Class", which
+    is imported on the first use of `entry.cls`. `config_class` and `needs_skills` must be the
+    class's own (checked when it is imported); the other arguments are `register_algorithm`'s."""
+    module, colon, qualname = target.partition(":")
+    if not (module and colon and qualname):
+        raise ValueError(f"declare_algorithm({name!r}): expected 'module:Class', got {target!r}")
+    hint = CostHint(dict(probe_overrides or {}), probe_steps, warmup_env_steps)
+    entry = AlgorithmEntry(
+        name,
+        target,
+        config_class,
+        needs_skills,
+        dict(preset or {}),
+        dict(task_defaults or {}),
+        summary,
+        hint,
+    )
+    return _add(entry)
+
+
+def _add(entry: AlgorithmEntry) -> AlgorithmEntry:
+    # A preset, task default or cost hint that does not validate is a bug: fail at import,
+    # not mid-suite.
+    for task in [None, *entry.task_defaults]:
+        entry.cost_hint.probe_config(entry.make_config({}, task))
+    return ALGORITHMS.add(entry.name, entry)
 
 
 def get_algorithm(name: str) -> AlgorithmEntry:

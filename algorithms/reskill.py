@@ -27,35 +27,14 @@ updates are `algorithms.common.ppo`.
 from __future__ import annotations
 
 import math
-from typing import Annotated
 
 import numpy as np
 import torch
-from pydantic import Field
 
-from algorithms.base import PositiveInt, TrainContext
+from algorithms.base import TrainContext
 from algorithms.common.ppo import ValueFunction, gae_over_episodes, normalize, value_update
-from algorithms.hierarchical import (
-    COST_HINTS,
-    HierarchicalPPO,
-    HierarchicalPPOConfig,
-    WeightFn,
-)
-from algorithms.registry import register_algorithm
-
-
-class ReSkillConfig(HierarchicalPPOConfig):
-    """Hyper-parameters of ReSkill (defaults: its TableCleanup / SlippeyPush / Hook configs)."""
-
-    gate_c: Annotated[float, Field(ge=0)] = 18_000
-    """C, the env step at which the residual gate is ½ (ReSkill: 18000; PyramidStack 45000)."""
-    gate_k: Annotated[float, Field(gt=0)] = 1e-3
-    """k, the gate's steepness per env step (ReSkill: 1e-3; PyramidStack 1.25e-4)."""
-    gate_workers: PositiveInt = 15
-    """ReSkill's MPI workers: C and k count one worker's env steps, so the gate reads our run's
-    env-step count divided by this (ReSkill: 15 workers; 1: C and k on the run's own count)."""
-    test_weight: Annotated[float, Field(ge=0, le=1)] = 1.0
-    """The residual weight of the evaluation policy (ReSkill: 1)."""
+from algorithms.configs import ReSkillConfig
+from algorithms.hierarchical import HierarchicalPPO, WeightFn
 
 
 def residual_gate(step: float, c: float, k: float) -> float:
@@ -66,16 +45,6 @@ def residual_gate(step: float, c: float, k: float) -> float:
     return 1.0 / (1.0 + math.exp(x))
 
 
-_PYRAMID = {"gate_c": 45_000.0, "gate_k": 1.25e-4, "hl_steps_per_epoch": 2000}
-
-
-@register_algorithm(
-    "reskill",
-    # ReSkill's per-task configs: PyramidStack's C, k and HL steps per epoch differ; TableCleanup,
-    # SlipperyPush and ComplexHook use the class defaults (C 18000, k 1e-3, 3000 HL steps).
-    task_defaults={"reskill/pyramid_stack": _PYRAMID},
-    **COST_HINTS,
-)
 class ReSkill(HierarchicalPPO):
     """ReSkill: PPO over a flow prior's base space + a gated residual PPO on the decoded actions."""
 

@@ -21,61 +21,14 @@ from algorithms.base import (
     Algorithm,
     AlgorithmConfig,
     FunctionPolicy,
-    HiddenSizes,
-    NonNegativeInt,
-    PositiveFloat,
-    PositiveFraction,
-    PositiveInt,
     TrainContext,
 )
 from algorithms.common.replay import ReplayBuffer
 from algorithms.common.sac_core import SACCore
 from algorithms.common.seeding import seed_streams, seeded_init
-from algorithms.registry import register_algorithm
+from algorithms.configs import SACConfig
 
 
-class SACConfig(AlgorithmConfig):
-    """Hyper-parameters of SAC."""
-
-    gamma: PositiveFraction = 0.99
-    """Discount factor (CleanRL and SB3: 0.99)."""
-    tau: PositiveFraction = 0.005
-    """Polyak coefficient of the target critics, per update (CleanRL and SB3: 0.005)."""
-    batch_size: PositiveInt = 256
-    """Minibatch size of each update (CleanRL and SB3: 256)."""
-    buffer_size: PositiveInt = 1_000_000
-    """Replay capacity in transitions (CleanRL and SB3: 1e6)."""
-    learning_starts: NonNegativeInt = 5000
-    """Env steps of uniform random actions before the first update (CleanRL: 5e3; SB3: 100)."""
-    policy_lr: PositiveFloat = 3e-4
-    """Adam learning rate of the actor (CleanRL and SB3: 3e-4)."""
-    q_lr: PositiveFloat = 1e-3
-    """Adam learning rate of the critics (CleanRL: 1e-3; SB3: 3e-4)."""
-    alpha_lr: PositiveFloat = 1e-3
-    """Adam learning rate of log α (CleanRL: q_lr, 1e-3; SB3: 3e-4)."""
-    hidden_sizes: HiddenSizes = (256, 256)
-    """Hidden layer widths of the actor and of each critic, ReLU (CleanRL and SB3: 256-256)."""
-    alpha: PositiveFloat = 1.0
-    """Entropy coefficient α: its initial value, or its fixed value without autotune (CleanRL and
-    SB3: 1.0)."""
-    autotune: bool = True
-    """Tune α toward the target entropy (CleanRL `autotune`, SB3 `ent_coef="auto"`: on)."""
-    target_entropy: float | None = None
-    """Target policy entropy for α tuning; None means −dim(A) (CleanRL and SB3)."""
-    log_std_bounds: tuple[float, float] = (-20.0, 2.0)
-    """Clamp of the pre-tanh Gaussian's log-std (SB3: [-20, 2]; CleanRL squashes to [-5, 2])."""
-    updates_per_step: PositiveInt = 1
-    """Gradient steps per env step once learning (CleanRL and SB3: 1)."""
-    log_interval: PositiveInt = 1000
-    """Log training diagnostics every this many updates (ours; CleanRL logs every 100 steps)."""
-
-
-@register_algorithm(
-    "sac",
-    probe_overrides={"learning_starts": 200},
-    probe_steps=150,
-    warmup_env_steps=lambda config: config.learning_starts,
-)
 class SAC(Algorithm):
     """Soft actor-critic with twin critics and automatic entropy tuning (flat baseline)."""
 

@@ -52,17 +52,11 @@ from typing import Any, Literal, Self
 import gymnasium as gym
 import numpy as np
 import torch
-from pydantic import Field
 from torch import nn
 
 from algorithms.base import (
     Algorithm,
     AlgorithmConfig,
-    HiddenSizes,
-    NonNegativeInt,
-    PositiveFloat,
-    PositiveFraction,
-    PositiveInt,
     TrainContext,
 )
 from algorithms.common.networks import (
@@ -74,8 +68,7 @@ from algorithms.common.networks import (
 from algorithms.common.replay import Batch, ReplayBuffer
 from algorithms.common.sac_core import SACCore, make_adam
 from algorithms.common.seeding import STREAMS, seed_streams, seeded_init
-from algorithms.registry import register_algorithm
-from algorithms.skills.config import SkillSelection
+from algorithms.configs import SPiRLConfig
 from algorithms.skills.model import SkillModel, frozen_closed_loop_model
 from algorithms.skills.priors import GaussianMLPPrior
 
@@ -85,67 +78,6 @@ _BATCH_NORM = (nn.BatchNorm1d, nn.BatchNorm2d, nn.BatchNorm3d)
 
 _EVAL_NOISE_STREAM = STREAMS
 """Spawn-key slot of the evaluation noise: the training streams (`seed_streams`) are below it."""
-
-
-class SPiRLConfig(AlgorithmConfig):
-    """Hyper-parameters of SPiRL (the high-level SAC with a KL to the skill prior). Citations are
-    clvrai/spirl files; "cl conf" is `configs/hrl/block_stacking/spirl_cl/conf.py`, the closed-loop
-    block-stacking run our block tasks follow."""
-
-    skills: SkillSelection = Field(default_factory=lambda: SkillSelection(preset="spirl"))
-    """The skill model: preset + overrides (SPiRL: its closed-loop model, preset `spirl`)."""
-    gamma: PositiveFraction = 0.99
-    """Discount per high-level step, not γ^H (SPiRL: 0.99, rl/components/agent.py:32)."""
-    tau: PositiveFraction = 5e-3
-    """Polyak coefficient of the target critics, every update (SPiRL: 5e-3, agent.py:38)."""
-    batch_size: PositiveInt = 256
-    """HL transitions per minibatch (SPiRL: 256, cl conf:51)."""
-    buffer_size: PositiveInt = 100_000
-    """Replay capacity in HL transitions (SPiRL: 1e5, cl conf:38; kitchen: the 1e6 default)."""
-    warmup_hl_steps: NonNegativeInt = 5000
-    """HL transitions of prior samples before any update (SPiRL: 5e3 HL, cl conf:31, sampler.py)."""
-    timeout_as_terminal: bool = True
-    """Time limits stored as terminal (SPiRL, sampler.py:197-201); False: bootstrap (true MDP)."""
-    eval_mode: Literal["stochastic", "deterministic"] = "stochastic"
-    """Evaluation skills: seeded HL samples (SPiRL: ac_agent.py:28-36) or the mean (ours, SAC's)."""
-    policy_lr: PositiveFloat = 3e-4
-    """Adam learning rate of the HL policy (SPiRL: 3e-4, ac_agent.py:24)."""
-    q_lr: PositiveFloat = 3e-4
-    """Adam learning rate of the critics (SPiRL: 3e-4, ac_agent.py:101)."""
-    alpha_lr: PositiveFloat = 3e-4
-    """Adam learning rate of log α (SPiRL: 3e-4, ac_agent.py:102)."""
-    critic_hidden_sizes: HiddenSizes = (256, 256, 256)
-    """Critic hidden widths (SPiRL: n_layers 2, i.e. 3 × 256, cl conf:114-115; kitchen 6 × 256)."""
-    critic_activation: Literal["leaky_relu", "relu"] = "leaky_relu"
-    """Critic activation (SPiRL: LeakyReLU(0.2), modules/layers.py:47); relu: our SAC's."""
-    critic_init: Literal["xavier_normal", "uniform"] = "xavier_normal"
-    """Critic init (SPiRL: Xavier-normal, zero bias, layers.py:10-14); uniform: our SAC's."""
-    alpha: PositiveFloat = 1.0
-    """KL coefficient α: initial value, or fixed without autotune (SPiRL: 1, ac_agent.py:85)."""
-    autotune: bool = True
-    """Tune α toward `target_divergence` (SPiRL: on, fixed_alpha None, ac_agent.py:103)."""
-    target_divergence: PositiveFloat = 5.0
-    """δ, the constant KL target of α (SPiRL: td_schedule_params p=5, cl conf:127; 1 for maze)."""
-    kl_estimator: Literal["monte_carlo", "analytic"] = "monte_carlo"
-    """KL(π ‖ p): Monte-Carlo on the pre-tanh Gaussian (SPiRL, prior_policies.py:107) or exact."""
-    kl_samples: PositiveInt = 10
-    """Samples of the Monte-Carlo KL estimate (SPiRL: 10, prior_policies.py:108)."""
-    kl_clamp: PositiveFloat = 100.0
-    """The KL estimate of each state is clamped to ±this (SPiRL: 100, prior_policies.py:70)."""
-    z_scale: PositiveFloat = 2.0
-    """z = z_scale·tanh(u), the HL action box ±z_scale (SPiRL: max_action_range 2, cl conf:103)."""
-    init_policy_from_prior: bool = True
-    """Init the HL policy as the prior (SPiRL, prior_policies.py:37-47); else re-initialise it."""
-    log_std_bounds: tuple[float, float] = (-10.0, 2.0)
-    """Clamp of the HL policy's pre-tanh log-std (ours: the same as the skill prior's)."""
-    updates_per_hl_step: PositiveInt = 1
-    """Gradient steps per HL transition after warm-up (SPiRL: 1, train.py:134, agent.py:37)."""
-    action_squash: Literal["clip", "tanh", "none"] = "tanh"
-    """Decoder output -> env action: tanh (SPiRL: its low-level policy squashes the decoder's
-    output, `rl/components/policy.py:28-29,42`; saturated actions ±1 execute as ±0.76), clip to
-    the box (ours, what the skill model was trained on) or none."""
-    log_interval: PositiveInt = 100
-    """Log training diagnostics every this many updates (ours)."""
 
 
 def gaussian_log_prob(x: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
@@ -422,18 +354,6 @@ def map_action(
     return np.clip(out, low, high) if how == "clip" else out
 
 
-_BLOCK_TASKS = ("table_cleanup", "slippery_push", "pyramid_stack", "place_multigoal")
-
-
-@register_algorithm(
-    "spirl",
-    # SPiRL: δ = 5 for block stacking (the block family's tasks). The reference gives no δ for the
-    # hook family, which keeps the field's default.
-    task_defaults={f"reskill/{name}": {"target_divergence": 5.0} for name in _BLOCK_TASKS},
-    probe_overrides={"warmup_hl_steps": 20},
-    probe_steps=500,
-    warmup_env_steps=lambda config: config.warmup_hl_steps * config.skills.resolve().horizon,
-)
 class SPiRL(Algorithm):
     """SPiRL: high-level SAC over skills regularised toward the learned skill prior (KL)."""
 

@@ -535,7 +535,7 @@ def _check_variant(
 
 def _needs_skills(algorithm: str) -> bool:
     try:
-        return get_algorithm(algorithm).cls.needs_skills
+        return get_algorithm(algorithm).needs_skills  # the entry's: the class is not imported
     except UnknownNameError:
         return False  # reported as unknown elsewhere
 

@@ -89,7 +89,7 @@ def make_subject(
         entry = get_algorithm(name)
     except UnknownNameError as error:
         raise BadInput(str(error)) from None
-    task = task or (SKILL_TASK if entry.cls.needs_skills else FLAT_TASK)
+    task = task or (SKILL_TASK if entry.needs_skills else FLAT_TASK)
     try:
         spec = get_task(task)
     except UnknownNameError as error:
@@ -141,7 +141,7 @@ def _small_overrides(entry: AlgorithmEntry, task: str, preset: str | None) -> di
     from algorithms.skills.config import PRESETS, SkillSelection, preset_names
 
     overrides = dict(SMALL_CONFIGS.get(entry.name, {}))
-    if not entry.cls.needs_skills:
+    if not entry.needs_skills:
         if preset is not None:
             raise BadInput(f"--preset: {entry.name!r} takes no skill model")
         return overrides

@@ -15,10 +15,12 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from benchmark.report.load import CellRecord, Results, TaskInfo
+if TYPE_CHECKING:  # annotations only: `report --help` and the CLI's parser need no pandas
+    from benchmark.report.load import CellRecord, Results, TaskInfo
 
 DEFAULT_LAST_K = 3
 

@@ -54,6 +54,7 @@ __all__ = [
     "FAMILY",
     "HORIZON",
     "MT1_SEED",
+    "MT1_TASKS",
     "TASK_VERSION",
     "SeededVariationEnv",
     "expert_policy",
@@ -83,6 +84,62 @@ from demonstrations of the other tasks only."""
 
 Obs = npt.NDArray[np.float64]
 Act = npt.NDArray[np.float32]
+
+
+MT1_TASKS = (
+    "assembly-v3",
+    "basketball-v3",
+    "bin-picking-v3",
+    "box-close-v3",
+    "button-press-topdown-v3",
+    "button-press-topdown-wall-v3",
+    "button-press-v3",
+    "button-press-wall-v3",
+    "coffee-button-v3",
+    "coffee-pull-v3",
+    "coffee-push-v3",
+    "dial-turn-v3",
+    "disassemble-v3",
+    "door-close-v3",
+    "door-lock-v3",
+    "door-open-v3",
+    "door-unlock-v3",
+    "hand-insert-v3",
+    "drawer-close-v3",
+    "drawer-open-v3",
+    "faucet-open-v3",
+    "faucet-close-v3",
+    "hammer-v3",
+    "handle-press-side-v3",
+    "handle-press-v3",
+    "handle-pull-side-v3",
+    "handle-pull-v3",
+    "lever-pull-v3",
+    "pick-place-wall-v3",
+    "pick-out-of-hole-v3",
+    "pick-place-v3",
+    "plate-slide-v3",
+    "plate-slide-side-v3",
+    "plate-slide-back-v3",
+    "plate-slide-back-side-v3",
+    "peg-insert-side-v3",
+    "peg-unplug-side-v3",
+    "soccer-v3",
+    "stick-push-v3",
+    "stick-pull-v3",
+    "push-v3",
+    "push-wall-v3",
+    "push-back-v3",
+    "reach-v3",
+    "reach-wall-v3",
+    "shelf-place-v3",
+    "sweep-into-v3",
+    "sweep-v3",
+    "window-open-v3",
+    "window-close-v3",
+)
+"""The MT1 tasks of MetaWorld 3.1.1, in its order (`metaworld.MT1.ENV_NAMES`): the family's task
+names, known without importing MetaWorld (a test checks them against `metaworld_task_names()`)."""
 
 
 def metaworld_task_names() -> list[str]:
@@ -210,7 +267,7 @@ def _spec(task: str) -> TaskSpec:
 
 
 def _register_all() -> None:
-    for task in metaworld_task_names():
+    for task in MT1_TASKS:  # MetaWorld itself is imported when the first env is built
         register_task(_spec(task))
 
 

@@ -14,12 +14,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
-import mujoco
 import numpy as np
 
+from benchmark.tasks.lazy import lazy_module
 from benchmark.tasks.reskill.fetch import FetchEnv, mat2euler
+
+if TYPE_CHECKING:
+    import mujoco
+else:  # imported when the first env is built: registering the tasks imports no simulator
+    mujoco = lazy_module("mujoco")
 
 __all__ = [
     "ComplexHookEnv",

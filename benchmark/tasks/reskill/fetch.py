@@ -37,11 +37,17 @@ import math
 from collections.abc import Mapping, Sequence
 from functools import cache
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import gymnasium as gym
-import mujoco
 import numpy as np
+
+from benchmark.tasks.lazy import lazy_module
+
+if TYPE_CHECKING:
+    import mujoco
+else:  # imported when the first env is built: registering the tasks imports no simulator
+    mujoco = lazy_module("mujoco")
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 ACTION_SCALE = 0.05
@@ -50,7 +56,6 @@ GRIPPER_EXTRA_HEIGHT = 0.2
 _GRIPPER_START_OFFSET = (-0.498, 0.005, -0.431)
 _QUAT_DELTA = np.array([1.0, 0.0, 1.0, 0.0])
 _SETUP_STEPS = 10
-_STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
 ROBOT_INITIAL_QPOS: dict[str, float] = {
     "robot0:slide0": 0.405,
@@ -178,8 +183,9 @@ class FetchEnv(gym.Env[np.ndarray, np.ndarray]):
         self.initial_gripper_xpos = self._site_xpos[self._grip_sid].copy()
         self.height_offset = float(self._site_xpos[self._object_sids[0], 2])
         self._after_setup()
-        self._init_state = np.empty(mujoco.mj_stateSize(m, _STATE_SPEC))
-        mujoco.mj_getState(m, d, self._init_state, _STATE_SPEC)
+        self._state_spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        self._init_state = np.empty(mujoco.mj_stateSize(m, self._state_spec))
+        mujoco.mj_getState(m, d, self._init_state, self._state_spec)
 
     # ---- setup -------------------------------------------------------------------------------
     def _site(self, name: str) -> int:
@@ -242,7 +248,7 @@ class FetchEnv(gym.Env[np.ndarray, np.ndarray]):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         m, d = self.model, self.data
-        mujoco.mj_setState(m, d, self._init_state, _STATE_SPEC)
+        mujoco.mj_setState(m, d, self._init_state, self._state_spec)
         self._reset_task(self.np_random)
         mujoco.mj_forward(m, d)
         self._t = 0
