@@ -27,22 +27,14 @@ from algorithms.spirl import (
     monte_carlo_kl,
 )
 from benchmark.__main__ import main
+from benchmark.check.settings import TINY_SKILL_MODELS
 from benchmark.context import RunContext
 from benchmark.evaluation import evaluate
 from benchmark.spec import validate_suite
 from benchmark.store import RunFolder
 from tests.helpers import ACT_DIM, OBS_DIM, ToyEnv, eval_table, run_folders
 
-TINY_SKILLS: dict[str, Any] = {
-    "dataset_episodes": 12,
-    "epochs": 1,
-    "batch_size": 16,
-    "validation_segments": 50,
-    "encoder_hidden": 32,
-    "decoder_hidden": [32, 32],
-    "prior_hidden": 32,
-    "prior_layers": 2,
-}
+TINY_SKILLS: dict[str, Any] = dict(TINY_SKILL_MODELS["spirl"])  # the check's own tiny model
 TINY_SPIRL: dict[str, Any] = {
     "skills": {"preset": "spirl", "overrides": TINY_SKILLS},
     "warmup_hl_steps": 3,
