@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from algorithms.base import Algorithm, FunctionPolicy, Policy, TrainContext
+from algorithms.common.replay import Batch
 from algorithms.hierarchical import HierarchicalPPO
 from algorithms.registry import get_algorithm
 from algorithms.skills.config import resolve_skill_config
@@ -219,3 +220,27 @@ def collected_twice(family: DataFamily, episodes: int, seed: int) -> Demonstrati
         np.testing.assert_array_equal(a.observations, b.observations)
         np.testing.assert_array_equal(a.actions, b.actions)
     return first
+
+
+# ---- SAC's numerics ----------------------------------------------------------------------
+
+SAC_RTOL, SAC_ATOL = 1e-5, 1e-6
+"""How close two float32 computations of one SAC update must be (reordered sums)."""
+
+
+def random_sac_batch(gen: torch.Generator, n: int, obs_dim: int, action_dim: int) -> Batch:
+    """A replay batch of `n` random transitions (actions in [-2, 2], 20% terminal)."""
+    return Batch(
+        obs=torch.randn(n, obs_dim, generator=gen),
+        action=torch.rand(n, action_dim, generator=gen) * 4 - 2,
+        reward=torch.randn(n, generator=gen),
+        next_obs=torch.randn(n, obs_dim, generator=gen),
+        terminated=(torch.rand(n, generator=gen) < 0.2).float(),
+    )
+
+
+def assert_sac_close(actual: torch.Tensor, expected: torch.Tensor, what: str) -> None:
+    """`actual` equals `expected` within `SAC_RTOL`/`SAC_ATOL`, the message naming `what`."""
+    torch.testing.assert_close(
+        actual, expected, rtol=SAC_RTOL, atol=SAC_ATOL, msg=lambda m: f"{what}: {m}"
+    )

@@ -22,10 +22,11 @@ from torch import nn
 from algorithms.common.networks import EnsembleLinear
 from algorithms.common.replay import Batch
 from algorithms.common.sac_core import SACCore
+from tests.helpers import assert_sac_close as _close
+from tests.helpers import random_sac_batch as _batch
 
 _LOG_2 = math.log(2.0)
 _HALF_LOG_2PI = 0.5 * math.log(2.0 * math.pi)
-RTOL, ATOL = 1e-5, 1e-6
 
 
 def _param(t: torch.Tensor) -> torch.Tensor:
@@ -136,20 +137,6 @@ class _ReferenceSAC:
             info["alpha_loss"] = alpha_loss.detach()
         info["alpha"] = self.log_alpha.detach().exp()
         return info
-
-
-def _batch(gen: torch.Generator, n: int, obs_dim: int, action_dim: int) -> Batch:
-    return Batch(
-        obs=torch.randn(n, obs_dim, generator=gen),
-        action=torch.rand(n, action_dim, generator=gen) * 4 - 2,
-        reward=torch.randn(n, generator=gen),
-        next_obs=torch.randn(n, obs_dim, generator=gen),
-        terminated=(torch.rand(n, generator=gen) < 0.2).float(),
-    )
-
-
-def _close(actual: torch.Tensor, expected: torch.Tensor, what: str) -> None:
-    torch.testing.assert_close(actual, expected, rtol=RTOL, atol=ATOL, msg=lambda m: f"{what}: {m}")
 
 
 CASES = {

@@ -13,25 +13,10 @@ import torch
 from torch import nn
 
 from algorithms.common.networks import QEnsemble
-from algorithms.common.replay import Batch
 from algorithms.common.sac_core import SACCore
 from algorithms.common.sac_kernels import SACKernels, make_adam
-
-RTOL, ATOL = 1e-5, 1e-6
-
-
-def _batch(gen: torch.Generator, n: int, obs_dim: int, action_dim: int) -> Batch:
-    return Batch(
-        obs=torch.randn(n, obs_dim, generator=gen),
-        action=torch.rand(n, action_dim, generator=gen) * 4 - 2,
-        reward=torch.randn(n, generator=gen),
-        next_obs=torch.randn(n, obs_dim, generator=gen),
-        terminated=(torch.rand(n, generator=gen) < 0.2).float(),
-    )
-
-
-def _close(actual: torch.Tensor, expected: torch.Tensor, what: str) -> None:
-    torch.testing.assert_close(actual, expected, rtol=RTOL, atol=ATOL, msg=lambda m: f"{what}: {m}")
+from tests.helpers import assert_sac_close as _close
+from tests.helpers import random_sac_batch as _batch
 
 
 @pytest.mark.parametrize("activation", ["relu", "leaky_relu"])
