@@ -176,6 +176,12 @@ def _add_run_mode_flags(run: argparse.ArgumentParser) -> None:
         help="with --dry-run: run no probes; estimate from cached probes and finished runs only",
     )
     run.add_argument(
+        "--builds-only",
+        action="store_true",
+        help="build the datasets and skill models the cells need (with --time-limit: what fits, "
+        "a model's training kept per epoch in the results folder) and start no cell",
+    )
+    run.add_argument(
         "--replace-suite",
         action="store_true",
         help="run into a results folder that holds another suite (by name); its suite.json is "
@@ -271,6 +277,8 @@ def _selected_cells(cells: Sequence[ResolvedRun], args: argparse.Namespace) -> l
             raise ValueError(f"--time-limit: {error}") from None
         if args.launcher != "local":
             raise ValueError("--time-limit: only the local launcher keeps a time limit")
+    if args.builds_only and args.launcher != "local":
+        raise ValueError("--builds-only: only the local launcher builds without running")
     selected = list(cells)
     if args.algorithms is not None:
         names = [n.strip() for n in args.algorithms.split(",") if n.strip()]
@@ -307,6 +315,8 @@ def _resume_command(args: argparse.Namespace) -> str:
         value = getattr(args, flag)
         if value is not None:
             words += [f"--{flag.replace('_', '-')}", str(value)]
+    if args.builds_only:
+        words.append("--builds-only")
     return shlex.join(words)
 
 
@@ -324,7 +334,14 @@ def _launch(
     from benchmark.launchers.time_limit import TimeLimit
 
     limit = TimeLimit(args.time_limit_s) if args.time_limit_s is not None else None
-    return launch(cells, results, workers=args.workers, options=options, time_limit=limit)
+    return launch(
+        cells,
+        results,
+        workers=args.workers,
+        options=options,
+        time_limit=limit,
+        builds_only=args.builds_only,
+    )
 
 
 def _report_launch(
@@ -368,6 +385,8 @@ def _report_launch(
         )
     if summary.time_limit is not None:
         _report_time_limit(summary, done < len(cells), resume)
+    elif summary.builds_only:
+        print("--builds-only: no cell started; the same command without it runs them")
     if summary.interrupted:
         print("interrupted: run the same command again to resume", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -83,6 +83,31 @@ def test_run_builds_and_reuses_the_skill_model(write_suite, tmp_path):
     assert skills.stat().st_mtime_ns == before  # a cache hit, not a rebuild
 
 
+def test_builds_only_trains_and_carries_the_model_and_starts_no_cell(write_suite, tmp_path, capsys):
+    artifacts, results = tmp_path / "artifacts", tmp_path / "results"
+    path = write_suite({**suite(), "seeds": [0, 1]})
+    args = ["run", str(path), "--results", str(results), "--artifacts", str(artifacts)]
+    assert main([*args, "--workers", "1", "--builds-only"]) == 0
+    out = capsys.readouterr().out
+    assert "0/2 cells done (0 were done already), 0 failed, 0 interrupted, 2 not started" in out
+    assert "--builds-only: no cell started" in out
+    [model] = [p for p in (artifacts / "skills").iterdir() if p.is_dir() and p.name[0] != "."]
+    assert (model / "manifest.json").exists()
+    assert (results / "skills" / model.name / "manifest.json").exists()  # carried
+    assert not [p for p in results.iterdir() if p.name.startswith("test_skill_user")]  # no run
+    built = model.stat().st_mtime_ns
+    assert main([*args, "--workers", "1"]) == 0  # the cells, on the model already built
+    assert "2/2 cells done (0 were done already)" in capsys.readouterr().out
+    assert model.stat().st_mtime_ns == built
+
+
+def test_builds_only_is_refused_with_the_ray_launcher(write_suite, tmp_path, capsys):
+    args = ["run", str(write_suite(suite())), "--results", str(tmp_path / "r")]
+    assert main([*args, "--builds-only", "--launcher", "ray"]) == 2
+    assert "--builds-only: only the local launcher" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
 def test_skill_algorithm_on_a_task_without_data_family_is_refused():
     try:
         validate_suite(suite("gym/Pendulum-v1"), "s.yaml")

@@ -13,6 +13,9 @@ predicted to end inside the limit, the longest fitting cell first; at the limit 
 stop as at a Ctrl-C, and the launch ends normally.
 
 With `workers=1` the runs go in this process (no pool), with the same stop behaviour.
+
+With `builds_only` the launch ends after its build phase: the skill models a later launch (or
+another machine, from the results folder) needs are trained, and no cell starts.
 """
 
 from __future__ import annotations
@@ -67,6 +70,8 @@ class Summary:
     came before their turn)."""
     seconds_left: float | None = None
     """Predicted wall seconds of the work left after this launch, on this machine."""
+    builds_only: bool = False
+    """The launch built artifacts and started no cell (`run --builds-only`)."""
 
     def count(self, status: str) -> int:
         return sum(1 for _, r in self.results if r.status == status)
@@ -161,12 +166,15 @@ def launch(
     options: RunOptions | None = None,
     display: Display | None = None,
     time_limit: TimeLimit | None = None,
+    builds_only: bool = False,
 ) -> Summary:
-    """Run every cell not done yet (with a time limit: what fits); return what happened."""
+    """Run every cell not done yet (with a time limit: what fits); return what happened.
+
+    With `builds_only`, build the artifacts those cells need and start none of them."""
     workers = max(1, min(workers or default_workers(), max(len(cells), 1)))
     display = display or Display(len(cells))
     options = options or RunOptions()
-    summary = Summary(time_limit=time_limit)
+    summary = Summary(time_limit=time_limit, builds_only=builds_only)
     todo = skip_finished(cells, results, summary, display)
     store = ArtifactStore(options.artifacts)
     if time_limit is None:
@@ -182,6 +190,9 @@ def launch(
         build_artifacts(todo, store, display, workers, results, deadline)
         if time_limit is not None:
             todo = _with_skill_models(todo, store, results, summary)
+        if builds_only:
+            summary.not_started += [(cell, BUILDS_ONLY) for cell in todo]
+            todo = []
         queue = _CellQueue(todo, work, time_limit)
         if workers == 1:
             _launch_here(queue, results, options, display, summary)
@@ -279,7 +290,11 @@ def _record_left_over(queue: _CellQueue, summary: Summary, workers: int) -> None
             (queue.cells[planned.name], why_not_started(planned, summary.time_limit))
         )
     unfinished = {r.folder.name for _, r in summary.results if r.status in ("interrupted",)}
-    unfinished |= {c.folder_name for c, why in summary.not_started if why == NOT_STARTED_AFTER_STOP}
+    unfinished |= {
+        c.folder_name
+        for c, why in summary.not_started
+        if why in (NOT_STARTED_AFTER_STOP, BUILDS_ONLY)
+    }
     left = [p.seconds or 0.0 for p in queue.planned.values() if p.name in unfinished]
     left += [p.seconds or 0.0 for p in queue.queued()]
     summary.seconds_left = (summary.seconds_left or 0.0) + schedule_makespan(
@@ -352,6 +367,7 @@ def _launch_here(
 
 
 NOT_STARTED_AFTER_STOP = "the launch was stopped before its turn"
+BUILDS_ONLY = "--builds-only: the launch builds artifacts and starts no cell"
 
 
 def _not_started_after_stop(queue: _CellQueue, summary: Summary) -> None:
