@@ -67,9 +67,8 @@ def _parser() -> argparse.ArgumentParser:
     _add_run_command(commands)
     _add_list_command(commands)
 
-    from benchmark.datasets.cli import add_dataset_command
+    from benchmark.artifacts.cli import add_dataset_command, add_skills_command
     from benchmark.report.cli import add_report_command
-    from benchmark.skills_cli import add_skills_command
 
     add_report_command(commands)
     from benchmark.check import add_check_command
@@ -479,7 +478,7 @@ def _prepare_results(
 
 def _dry_run(cells: Sequence[ResolvedRun], results: Path, args: argparse.Namespace) -> int:
     """List the cells with their estimates and print the suite's cost (writes no results)."""
-    from benchmark.artifacts import ArtifactStore
+    from benchmark.artifacts.store import ArtifactStore
     from benchmark.cost import describe, estimate_suite, format_duration
     from benchmark.launchers.local import default_workers
 

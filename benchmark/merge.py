@@ -6,7 +6,7 @@ Every check comes first; a refusal exits 2, names the paths and writes nothing. 
 - a finished run (done.json) of a SRC, or DEST's copy of one, whose files no longer match the
   checksums done.json recorded (`RunFolder.modified_files`), and a skill model under
   `SRC/skills/<hash>/` (or DEST's of the same hash) that fails its manifest
-  (`benchmark.artifacts.verify`);
+  (`benchmark.artifacts.store.verify`);
 - two finished copies of one run folder that are not the same run. Identical checksummed files
   are the same run. Two honest runs of one cell on two machines differ in their wall times and
   provenance, so copies whose config.yaml, episodes.csv and evals.csv in every column but
@@ -38,17 +38,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from benchmark.artifacts import MANIFEST, CorruptArtifact, content_hash, verify
+from benchmark.artifacts.store import MANIFEST, CorruptArtifact, verify
+from benchmark.files import atomic_write_bytes, content_hash, read_json
 from benchmark.status import RUNNING_WINDOW_S, StatusError, cell_status, read_suite_record
-from benchmark.store import (
-    REPLACED,
-    SUITE_HISTORY,
-    SUITE_RECORD,
-    RunFolder,
-    SuiteRecord,
-    atomic_write_bytes,
-    read_json,
-)
+from benchmark.store import REPLACED, SUITE_HISTORY, SUITE_RECORD, RunFolder, SuiteRecord
 
 EXIT_OK, EXIT_WRITE_FAILED, EXIT_REFUSED = 0, 1, 2
 SKILLS = "skills"

@@ -14,7 +14,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from benchmark.artifacts import content_hash
+from benchmark.files import content_hash
 from benchmark.variants import VariantKind, variant_kind, variant_name
 
 RESOLVED_FORMAT = 1

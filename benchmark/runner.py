@@ -4,8 +4,8 @@ The runner knows nothing about any one algorithm. It builds the task's envs and 
 the resolved run, hooks evaluation, checkpoints and the training-episode log into the training
 env (see `benchmark.context`), and writes the run folder (`benchmark.store`). Launchers call
 `run_cell` in whatever process they like; it only needs the resolved run and a folder, whose
-parent is the results folder: a skill model a cell uses is copied there (`benchmark.results_skills`)
-and its hash and weight digests go into the run's provenance.
+parent is the results folder: a skill model a cell uses is copied there
+(`benchmark.artifacts.carried`) and its hash and weight digests go into the run's provenance.
 """
 
 from __future__ import annotations
@@ -24,20 +24,14 @@ import torch
 from algorithms.base import Algorithm, AlgorithmConfig
 from algorithms.registry import get_algorithm
 from benchmark import provenance
-from benchmark.artifacts import MANIFEST, ArtifactStore, verify
+from benchmark.artifacts.carried import carry, import_carried, weight_digests
+from benchmark.artifacts.store import MANIFEST, ArtifactStore, verify
 from benchmark.context import BudgetEnv, RunContext
 from benchmark.evaluation import evaluate
+from benchmark.files import read_json, write_json
 from benchmark.resolved import ResolvedRun
-from benchmark.results_skills import carry, import_carried, weight_digests
 from benchmark.seeding import flushed_denormals, get_rng_states, seed_everything, set_rng_states
-from benchmark.store import (
-    EPISODE_COLUMNS,
-    EpisodeLog,
-    NotARun,
-    RunFolder,
-    read_json,
-    write_json,
-)
+from benchmark.store import EPISODE_COLUMNS, EpisodeLog, NotARun, RunFolder
 from benchmark.tasks import TaskSpec, get_task
 
 ProgressFn = Callable[[Mapping[str, Any]], None]
@@ -285,7 +279,7 @@ class _Session:
         only where neither has it and no launcher built it), verified, copied into the results
         folder (or checked against the copy there), then loaded."""
         from algorithms.skills.model import SkillModel
-        from benchmark.artifact_plan import build_artifact, plan_skill_model, skill_selection
+        from benchmark.artifacts.plan import build_artifact, plan_skill_model, skill_selection
 
         selection = skill_selection(task, config)
         assert task.data_family is not None

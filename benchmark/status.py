@@ -30,7 +30,8 @@ from pathlib import Path
 from typing import Any
 
 from benchmark.completeness import CellProgress, completeness, pending_groups, state_text
-from benchmark.store import RunFolder, SuiteRecord, SuiteRecordError, read_json
+from benchmark.files import read_json
+from benchmark.store import RunFolder, SuiteRecord, SuiteRecordError
 from benchmark.variants import BASE_VARIANT
 
 RUNNING_WINDOW_S = 120.0

@@ -4,7 +4,7 @@
         suite.json         the suite last run into the folder and its cells (`SuiteRecord`)
         suite-history/     earlier, different suite.json files (`keep_in_history`)
         replaced/          finished runs modified since, moved aside to rerun (`prepare_results`)
-        skills/<hash>/     the skill models its runs used (`benchmark.results_skills`)
+        skills/<hash>/     the skill models its runs used (`benchmark.artifacts.carried`)
     results/<suite>/<run-dir>/
         config.yaml        the resolved run (`benchmark.resolved.ResolvedRun`): algorithm and full
                            config, task, seed, budget, eval
@@ -22,7 +22,8 @@
 Everything but `scratch/` is the record: committing a results folder commits exactly that, and a
 clone of it resumes the suite (with a fresh artifact store: the skill models come with it). Nothing
 here knows about algorithms; the folder works on a shared filesystem (renames are atomic within a
-directory on POSIX filesystems, NFS included).
+directory on POSIX filesystems, NFS included). The atomic writes and the hashes are
+`benchmark.files`.
 """
 
 from __future__ import annotations
@@ -39,14 +40,21 @@ import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import yaml
+from pydantic import ValidationError
 
+from benchmark.files import (
+    atomic_write_text,
+    content_hash,
+    file_sha256,
+    read_json,
+    temp_file_beside,
+    write_json,
+)
+from benchmark.resolved import ResolvedRun
 from benchmark.variants import BASE_VARIANT, VariantKind, variant_kind
-
-if TYPE_CHECKING:
-    from benchmark.resolved import ResolvedRun
 
 EVAL_COLUMNS = ("step", "return", "return_std", "success", "episode_length", "wall_time")
 EPISODE_COLUMNS = ("step", "episode", "return", "length", "success")
@@ -67,69 +75,6 @@ class CorruptCheckpoint(RuntimeError):
 
 class NotARun(ValueError):
     """A config.yaml that is YAML but holds no resolved run (`benchmark.resolved`)."""
-
-
-def file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as handle:
-        for block in iter(lambda: handle.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
-def current_umask() -> int:
-    """This process's umask, read without changing it where the OS allows (Linux: /proc)."""
-    try:
-        with open("/proc/self/status") as status:
-            for line in status:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    mask = os.umask(0o022)  # elsewhere: set and restore (briefly process-wide)
-    os.umask(mask)
-    return mask
-
-
-def _temp_file(path: Path) -> tuple[int, str]:
-    """A temporary file beside `path` (same filesystem: the rename is atomic) whose mode is what
-    `open()` would give a new file, 0o666 less the umask (mkstemp's own 0o600 would make every
-    written file private whatever the umask)."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        os.fchmod(fd, 0o666 & ~current_umask())
-    except BaseException:
-        os.close(fd)
-        os.unlink(tmp)
-        raise
-    return fd, tmp
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = _temp_file(path)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    atomic_write_bytes(path, text.encode())
-
-
-def write_json(path: Path, value: Any) -> None:
-    atomic_write_text(path, json.dumps(value, indent=2, sort_keys=True, default=str) + "\n")
-
-
-def read_json(path: Path) -> Any:
-    return json.loads(path.read_text())
 
 
 def format_eval_rows(rows: Sequence[Mapping[str, float]]) -> str:
@@ -295,12 +240,6 @@ class RunFolder:
             The run, as `write_run` wrote it. Raises what `read_config` raises, and `NotARun` if
             the mapping is not a resolved run.
         """
-        # imported here: benchmark.resolved hashes with benchmark.artifacts, which writes with
-        # this module's atomic writes
-        from pydantic import ValidationError
-
-        from benchmark.resolved import ResolvedRun
-
         try:
             return ResolvedRun.model_validate(self.read_config())
         except ValidationError as error:
@@ -328,7 +267,7 @@ class RunFolder:
                 "sha256": file_sha256(Path(payload_tmp)),
                 "bytes": os.path.getsize(payload_tmp),
             }
-            fd, final_tmp = _temp_file(target)
+            fd, final_tmp = temp_file_beside(target)
             try:
                 with os.fdopen(fd, "wb") as out, open(payload_tmp, "rb") as payload:
                     out.write(json.dumps(header).encode() + b"\n")
@@ -550,8 +489,6 @@ def keep_in_history(results: Path, stamp: str) -> Path:
     Returns:
         Where it was kept: `suite-history/<stamp>-<hash of its JSON>.json`.
     """
-    from benchmark.artifacts import content_hash  # here: benchmark.artifacts imports this module
-
     path = Path(results) / SUITE_RECORD
     try:
         value = read_json(path)

@@ -9,8 +9,8 @@ every stored row up to the rerun's last evaluated step, every column but wall_ti
 files hold repr-exact floats). It also compares the provenance that can change numbers: the git
 commit and dirty flag and the package versions the run recorded against this checkout's. A finished
 run whose files changed since done.json recorded their checksums is reported as such. A skill model
-the artifact store lacks is taken from the results folder's copy (`benchmark.results_skills`), so
-a clone of the folder verifies with a fresh store, training nothing.
+the artifact store lacks is taken from the results folder's copy (`benchmark.artifacts.carried`),
+so a clone of the folder verifies with a fresh store, training nothing.
 
 Each cell gets a verdict (`same`, or `differs` with the differences); the exit status is 1 if any
 differs, 0 otherwise (2: nothing to verify). The audit goes to RESULTS/verify.json (the last one;
@@ -30,10 +30,11 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from benchmark.artifacts import ArtifactStore, CorruptArtifact
+from benchmark.artifacts.store import ArtifactStore, CorruptArtifact
+from benchmark.files import read_json, write_json
 from benchmark.resolved import ResolvedRun
 from benchmark.status import StatusError, read_suite_record
-from benchmark.store import EVAL_COLUMNS, RunFolder, read_eval_rows, read_json, write_json
+from benchmark.store import EVAL_COLUMNS, RunFolder, read_eval_rows
 
 AUDIT_FILE = "verify.json"
 COMPARED_COLUMNS = tuple(c for c in EVAL_COLUMNS if c != "wall_time")
@@ -167,8 +168,8 @@ def import_used_skills(resolved: ResolvedRun, results: Path, artifacts: Path) ->
     Raises:
         CorruptArtifact: the copy does not match its manifest (it is not imported).
     """
-    from benchmark.artifact_plan import plan_artifacts
-    from benchmark.results_skills import import_carried
+    from benchmark.artifacts.carried import import_carried
+    from benchmark.artifacts.plan import plan_artifacts
 
     store = ArtifactStore(artifacts)
     for model in plan_artifacts([resolved], store).importable(results):

@@ -33,8 +33,8 @@ from algorithms.skills.config import resolve_skill_config
 from algorithms.skills.model import SkillModel
 from algorithms.skills.segments import SegmentData
 from algorithms.skills.training import make_optimizer, to_tensors
+from benchmark.artifacts.skill_training import open_segments
 from benchmark.datasets.format import ACTIONS, EPISODE_BOUNDS, OBSERVATIONS
-from benchmark.skills import open_segments
 
 REFERENCE_EPISODES = 40_000
 EPISODE_STEPS = 30

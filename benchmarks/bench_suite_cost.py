@@ -26,7 +26,7 @@ import pytest
 import yaml
 
 from algorithms.registry import algorithm_names, get_algorithm
-from benchmark.artifacts import ArtifactStore
+from benchmark.artifacts.store import ArtifactStore
 from benchmark.cost import (
     TrainingRates,
     estimate_suite,

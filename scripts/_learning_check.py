@@ -17,7 +17,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from benchmark.__main__ import main as benchmark_main  # noqa: E402
-from benchmark.skills_cli import parse_overrides  # noqa: E402
+from benchmark.artifacts.cli import parse_overrides  # noqa: E402
 
 
 def add_common_arguments(

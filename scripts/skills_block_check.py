@@ -46,12 +46,13 @@ import torch
 
 from algorithms.skills.config import preset_names, resolve_skill_config
 from algorithms.skills.model import SkillModel
-from benchmark.artifacts import ArtifactStore
-from benchmark.datasets.artifact import dataset_artifact
+from benchmark.artifacts.cli import parse_overrides
+from benchmark.artifacts.datasets import dataset_artifact
+from benchmark.artifacts.skill_curves import read_curves
+from benchmark.artifacts.skills import skill_artifact
+from benchmark.artifacts.store import ArtifactStore
 from benchmark.datasets.families import get_data_family
 from benchmark.datasets.format import read_dataset
-from benchmark.skills import read_curves, skill_artifact
-from benchmark.skills_cli import parse_overrides
 
 
 def encode_windows(

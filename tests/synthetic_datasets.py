@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmark.artifacts import ArtifactStore
-from benchmark.datasets.artifact import DATASETS_KIND
+from benchmark.artifacts.datasets import DATASETS_KIND
+from benchmark.artifacts.store import ArtifactStore
 from benchmark.datasets.format import Demonstrations, Episode, write_dataset
 
 

@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 import yaml
 
-from benchmark.store import EpisodeLog, RunFolder, atomic_write_text, format_eval_rows, write_json
+from benchmark.files import atomic_write_text, write_json
+from benchmark.store import EpisodeLog, RunFolder, format_eval_rows
 from benchmark.tasks.base import Reference, Score, TaskSpec
 
 CurveFn = Callable[[str, str, int, np.ndarray], np.ndarray]

@@ -12,7 +12,7 @@ import pytest
 from rich.console import Console
 
 from benchmark.__main__ import main
-from benchmark.artifacts import ArtifactStore
+from benchmark.artifacts.store import ArtifactStore
 from benchmark.cost import (
     Build,
     BuildEstimate,

@@ -204,8 +204,9 @@ def test_bad_suite_exits_2_with_no_traceback_and_writes_nothing(case, tmp_path, 
 
 @pytest.mark.parametrize(("umask", "mode"), [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
 def test_atomic_writes_honour_the_umask(tmp_path, umask, mode):
+    from benchmark.files import atomic_write_text, write_json
     from benchmark.resolved import ResolvedRun, RunEval
-    from benchmark.store import RunFolder, atomic_write_text, write_json
+    from benchmark.store import RunFolder
 
     previous = os.umask(umask)
     try:

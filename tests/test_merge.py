@@ -16,11 +16,12 @@ import yaml
 
 from benchmark import provenance
 from benchmark.__main__ import main
-from benchmark.artifacts import ArtifactStore
+from benchmark.artifacts.store import ArtifactStore
+from benchmark.files import read_json, write_json
 from benchmark.plan import expand
 from benchmark.shards import parse_shard, select_shard
 from benchmark.spec import load_suite
-from benchmark.store import RunFolder, read_json, write_json
+from benchmark.store import RunFolder
 from tests.helpers import eval_table, small_suite
 
 SUITE = small_suite(

@@ -12,8 +12,8 @@ import pytest
 
 pytest.importorskip("gymnasium_robotics")
 
-from benchmark.artifacts import ArtifactStore
-from benchmark.datasets.artifact import dataset_artifact
+from benchmark.artifacts.datasets import dataset_artifact
+from benchmark.artifacts.store import ArtifactStore
 from benchmark.datasets.collection import episode_rng
 from benchmark.datasets.format import read_dataset
 from benchmark.tasks.reskill import controllers as ctl
@@ -127,7 +127,7 @@ def test_dataset_key_rejects_unknown_family() -> None:
 def test_cli_parses(tmp_path: Path) -> None:
     import argparse
 
-    from benchmark.datasets.cli import add_dataset_command
+    from benchmark.artifacts.cli import add_dataset_command
 
     parser = argparse.ArgumentParser()
     add_dataset_command(parser.add_subparsers())

@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from benchmark import store
+from benchmark import files
 from benchmark.__main__ import main
 from benchmark.store import RunFolder
 from tests.helpers import small_suite
@@ -27,21 +27,21 @@ def test_full_disk_mid_suite_is_reported_and_loses_nothing(
 ):
     path = write_suite(small_suite(seeds=[0, 1]))
     results = tmp_path / "results"
-    real = store.atomic_write_bytes
+    real = files.atomic_write_bytes
 
     def full_for_seed_1(target, data):
         if "-s1-" in str(target):
             raise OSError(errno.ENOSPC, "No space left on device", str(target))
         real(target, data)
 
-    monkeypatch.setattr(store, "atomic_write_bytes", full_for_seed_1)
+    monkeypatch.setattr(files, "atomic_write_bytes", full_for_seed_1)
     assert _run(path, results) == 1
     err = capsys.readouterr().err
     assert "No space left on device" in err and "Finished runs are kept" in err
     assert "Traceback" not in err
     [first] = [p for p in _folders(results) if "-s0-" in p.name]
     assert RunFolder(first).is_done() and RunFolder(first).modified_files() == []
-    monkeypatch.setattr(store, "atomic_write_bytes", real)
+    monkeypatch.setattr(files, "atomic_write_bytes", real)
     assert _run(path, results) == 0
     assert "1 were done already" in capsys.readouterr().out
 
@@ -57,7 +57,7 @@ def test_unwritable_results_folder(write_suite, tmp_path, capsys, monkeypatch):
     def denied(target, data):
         raise PermissionError(errno.EACCES, "Permission denied", str(target))
 
-    monkeypatch.setattr(store, "atomic_write_bytes", denied)
+    monkeypatch.setattr(files, "atomic_write_bytes", denied)
     assert _run(path, tmp_path / "results") == 1
     err = capsys.readouterr().err
     assert "Permission denied" in err and "Traceback" not in err

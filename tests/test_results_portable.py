@@ -14,15 +14,16 @@ import pytest
 
 from algorithms.skills.model import WEIGHTS_FILE, SkillModel
 from benchmark.__main__ import main
-from benchmark.artifact_plan import plan_artifacts
-from benchmark.artifacts import MANIFEST, ArtifactStore, read_manifest, verify
+from benchmark.artifacts.carried import carried_copy
+from benchmark.artifacts.plan import plan_artifacts
+from benchmark.artifacts.store import MANIFEST, ArtifactStore, read_manifest, verify
 from benchmark.cost import required_builds
+from benchmark.files import file_sha256, write_json
 from benchmark.plan import expand
 from benchmark.resolved import ResolvedRun
-from benchmark.results_skills import carried_copy
 from benchmark.runner import RunOptions, run_cell
 from benchmark.spec import validate_suite
-from benchmark.store import LEGACY_CHECKPOINT, RunFolder, file_sha256, write_json
+from benchmark.store import LEGACY_CHECKPOINT, RunFolder
 from tests.helpers import SMALL_SAC, TINY_HIERARCHICAL, run_folders
 
 REPO = Path(__file__).resolve().parents[1]

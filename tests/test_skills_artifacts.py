@@ -11,12 +11,12 @@ from typing import Any
 
 import pytest
 
-import benchmark.skills as skills
+import benchmark.artifacts.skills as skills
 from algorithms.skills.config import resolve_skill_config
 from algorithms.skills.training import TrainingInterrupted
-from benchmark.artifacts import ArtifactStore, CorruptArtifact
-from benchmark.skills import build_skills
-from benchmark.skills_cli import add_skills_command
+from benchmark.artifacts.cli import add_skills_command
+from benchmark.artifacts.skills import build_skills
+from benchmark.artifacts.store import ArtifactStore, CorruptArtifact
 from tests.synthetic_datasets import synthetic_dataset
 
 TINY = {"epochs": 3, "lr": 1e-3, "flow_hidden": 32, "encoder_hidden": 32, "batch_size": 64}

@@ -17,8 +17,8 @@ from algorithms.registry import ALGORITHMS, register_algorithm
 from algorithms.skills.config import SkillSelection
 from algorithms.skills.model import SkillModel
 from benchmark.__main__ import main
-from benchmark.artifact_plan import plan_artifacts
-from benchmark.artifacts import ArtifactStore
+from benchmark.artifacts.plan import plan_artifacts
+from benchmark.artifacts.store import ArtifactStore
 from benchmark.launchers.builds import artifact_chains, build_artifacts
 from benchmark.launchers.display import Display
 from benchmark.launchers.local import launch

@@ -11,8 +11,8 @@ from torch import nn
 from algorithms.skills.config import resolve_skill_config
 from algorithms.skills.priors import GaussianMLPPrior
 from algorithms.skills.vae import SkillVAE
-from benchmark.artifacts import content_hash
-from benchmark.skills import skill_key
+from benchmark.artifacts.skills import skill_key
+from benchmark.files import content_hash
 
 OBS, ACT, H = 6, 4, 10
 

@@ -12,8 +12,10 @@ import torch
 from algorithms.skills.config import resolve_skill_config
 from algorithms.skills.model import SkillModel
 from algorithms.skills.segments import SegmentData
-from benchmark.artifacts import ArtifactStore
-from benchmark.skills import build_skills, open_segments, read_curves
+from benchmark.artifacts.skill_curves import read_curves
+from benchmark.artifacts.skill_training import open_segments
+from benchmark.artifacts.skills import build_skills
+from benchmark.artifacts.store import ArtifactStore
 from tests.synthetic_datasets import synthetic_dataset, write_synthetic_dataset
 
 # Every window each epoch: the fit needs a few hundred iterations, which one window per episode
@@ -92,7 +94,7 @@ def test_one_random_window_per_episode() -> None:
 
 
 def test_default_epoch_is_one_window_per_episode(tmp_path: Path) -> None:
-    from benchmark.skills import train_skill_model
+    from benchmark.artifacts.skill_training import train_skill_model
 
     write_synthetic_dataset(tmp_path / "data", episodes=60)
     config = resolve_skill_config("reskill", {"epochs": 3, "batch_size": 16, "flow_hidden": 32})
@@ -109,7 +111,7 @@ def test_default_epoch_is_one_window_per_episode(tmp_path: Path) -> None:
 @pytest.mark.parametrize("preset", ["spirl", "spirl_open_loop"])
 def test_other_presets_train(preset: str, tmp_path: Path) -> None:
     write_synthetic_dataset(tmp_path / "data", episodes=60)
-    from benchmark.skills import train_skill_model
+    from benchmark.artifacts.skill_training import train_skill_model
 
     config = resolve_skill_config(
         preset,
@@ -134,7 +136,7 @@ def test_other_presets_train(preset: str, tmp_path: Path) -> None:
 
 
 def test_cosine_schedule_takes_the_vae_lr_to_zero_and_constant_keeps_it(tmp_path: Path) -> None:
-    from benchmark.skills import train_skill_model
+    from benchmark.artifacts.skill_training import train_skill_model
 
     write_synthetic_dataset(tmp_path / "data", episodes=60)
     lrs = {}
@@ -154,7 +156,7 @@ def test_cosine_schedule_takes_the_vae_lr_to_zero_and_constant_keeps_it(tmp_path
 
 
 def test_skill_key_leaves_out_later_fields_at_their_default(tmp_path: Path) -> None:
-    from benchmark.skills import skill_key
+    from benchmark.artifacts.skills import skill_key
 
     plain = skill_key(tmp_path, resolve_skill_config("reskill"))
     assert "lr_schedule" not in plain["config"]  # artifacts built before it keep their address
@@ -222,7 +224,7 @@ def test_prior_lr_decays_by_batch_index_as_reskill(tmp_path: Path) -> None:
     """ReSkill steps its prior's ExponentialLR after batch i when i % 500 == 0, i restarting every
     epoch: with fewer than 500 batches per epoch, once per epoch. The default counts the run's
     iterations instead; epoch cycles multiply an epoch's batches."""
-    from benchmark.skills import train_skill_model
+    from benchmark.artifacts.skill_training import train_skill_model
 
     write_synthetic_dataset(tmp_path / "data", episodes=60)
     base = {"epochs": 3, "batch_size": 16, "flow_hidden": 32, "prior_lr_decay": 0.5}
@@ -247,7 +249,7 @@ def test_recomputed_batch_norm_statistics_leave_the_weights_and_replace_the_runn
     """`batch_norm_stats: recomputed` (SPiRL's preset) re-estimates every BatchNorm layer's
     statistics after training from the final weights; the weights are those of `running`, and
     the summary reports the held-out metrics measured with the new statistics."""
-    from benchmark.skills import train_skill_model
+    from benchmark.artifacts.skill_training import train_skill_model
 
     write_synthetic_dataset(tmp_path / "data", episodes=60)
     models, summaries = {}, {}

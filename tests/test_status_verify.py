@@ -8,7 +8,8 @@ import pytest
 
 from benchmark import provenance
 from benchmark.__main__ import main
-from benchmark.store import RunFolder, read_json
+from benchmark.files import read_json
+from benchmark.store import RunFolder
 from tests.helpers import small_suite
 
 

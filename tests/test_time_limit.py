@@ -154,12 +154,12 @@ def test_a_skill_build_stopped_at_the_limit_goes_on_elsewhere_to_the_same_model(
 
     from rich.console import Console
 
-    from benchmark.artifact_plan import plan_artifacts
-    from benchmark.artifacts import ArtifactStore, read_manifest
+    from benchmark.artifacts.plan import plan_artifacts
+    from benchmark.artifacts.skills import build_progress
+    from benchmark.artifacts.store import ArtifactStore, read_manifest
     from benchmark.launchers.builds import build_artifacts
     from benchmark.launchers.display import Display
     from benchmark.plan import expand
-    from benchmark.skills import build_progress
     from benchmark.spec import validate_suite
     from tests.helpers import TINY_HIERARCHICAL, TINY_RESKILL_SKILLS
 

@@ -1,6 +1,6 @@
 """The skill model shared by SPiRL, ReSkill, DSR and its variants: a skill VAE over H-step segments
 and a skill prior p(z | s), trained offline from a demonstration dataset (`training`; the harness
-builds it as an artifact in `benchmark.skills`).
+builds it as an artifact in `benchmark.artifacts.skills`).
 
 Modules: `config` (SkillConfig and the paper presets; imports no torch, so suites validate fast),
 `vae` (encoders, closed- and open-loop decoders, loss), `priors` (Gaussian MLP prior, conditional

@@ -73,7 +73,8 @@ def check_budget(subject: Subject, reference: Run) -> CheckResult:
     Returns:
         The result.
     """
-    from benchmark.store import read_episode_rows, read_eval_rows, read_json
+    from benchmark.files import read_json
+    from benchmark.store import read_episode_rows, read_eval_rows
 
     cell = subject.cell
     title = (
@@ -108,7 +109,8 @@ def check_stopped_resume(subject: Subject, reference: Run) -> tuple[CheckResult,
     Returns:
         The resume result and the state round trip's result.
     """
-    from benchmark.store import RunFolder, read_json
+    from benchmark.files import read_json
+    from benchmark.store import RunFolder
 
     title = "a run stopped at a checkpoint and resumed gives the same rows"
     state_title = "load_state_dict(state_dict()) restores the saved state"
@@ -285,10 +287,10 @@ def check_skill_model(subject: Subject, reference: Run) -> CheckResult:
     Returns:
         The result.
     """
-    from benchmark.artifact_plan import plan_skill_model, skill_selection
-    from benchmark.artifacts import ArtifactStore
-    from benchmark.results_skills import weight_digests
-    from benchmark.store import read_json
+    from benchmark.artifacts.carried import weight_digests
+    from benchmark.artifacts.plan import plan_skill_model, skill_selection
+    from benchmark.artifacts.store import ArtifactStore
+    from benchmark.files import read_json
     from benchmark.tasks import get_task
 
     title = "the skill model loaded is the one the config names"

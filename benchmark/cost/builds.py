@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from benchmark.artifacts import MANIFEST, ArtifactStore
+from benchmark.artifacts.store import MANIFEST, ArtifactStore
 from benchmark.cost.probe_cache import env_shape
 from benchmark.cost.probes import skill_iterations
 from benchmark.resolved import ResolvedRun
@@ -42,7 +42,7 @@ def required_builds(
     cells: Sequence[ResolvedRun], store: ArtifactStore, results: Path | None = None
 ) -> list[Build]:
     """The datasets and skill models the cells need, in the order cells first need them: the
-    launch's artifact plan (`benchmark.artifact_plan`), with what pricing each build takes.
+    launch's artifact plan (`benchmark.artifacts.plan`), with what pricing each build takes.
 
     Args:
         cells: the cells to run.
@@ -54,7 +54,7 @@ def required_builds(
         One `Build` per artifact, with how many of the cells need it and whether it needs no
         build (`ArtifactPlan.missing`).
     """
-    from benchmark.artifact_plan import PlannedSkillModel, plan_artifacts
+    from benchmark.artifacts.plan import PlannedSkillModel, plan_artifacts
 
     plan = plan_artifacts(cells, store)
     to_build = {a.path for a in plan.missing(results)}
@@ -130,7 +130,7 @@ def _dataset_windows(dataset: Path, config: Any) -> tuple[list[int], int]:
     Returns:
         (window count of each training episode, windows of all validation episodes).
     """
-    from benchmark.skills import open_segments
+    from benchmark.artifacts.skill_training import open_segments
 
     data = open_segments(dataset)
     train_eps, val_eps = data.split(config.validation_fraction, config.seed)

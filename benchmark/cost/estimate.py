@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from benchmark.artifacts import ArtifactStore, content_hash
+from benchmark.artifacts.store import ArtifactStore
 from benchmark.cost.builds import Build, build_seconds, required_builds
 from benchmark.cost.finished import cost_key, finished_run_seconds, results_folders
 from benchmark.cost.probe_cache import (
@@ -28,6 +28,7 @@ from benchmark.cost.probe_cache import (
 )
 from benchmark.cost.rates import AlgorithmCost, TrainingRates
 from benchmark.cost.schedule import measure_core_share, schedule_makespan
+from benchmark.files import content_hash
 from benchmark.resolved import ResolvedRun
 from benchmark.store import RunFolder, read_eval_rows
 

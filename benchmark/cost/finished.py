@@ -8,10 +8,10 @@ from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
 
-from benchmark.artifacts import content_hash
 from benchmark.cost.rates import host_name
+from benchmark.files import content_hash, read_json
 from benchmark.resolved import ResolvedRun
-from benchmark.store import RunFolder, read_json
+from benchmark.store import RunFolder
 
 NON_RESULT_KEYS = ("seed", "variant", "variant_overrides", "format")
 """Resolved-config entries that do not change a cell's cost (finished runs that differ only in

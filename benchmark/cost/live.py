@@ -8,7 +8,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from benchmark.artifacts import ArtifactStore
+from benchmark.artifacts.store import ArtifactStore
 from benchmark.cost.estimate import estimate_suite
 from benchmark.cost.schedule import schedule_makespan
 from benchmark.resolved import ResolvedRun

@@ -13,7 +13,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from benchmark.artifacts import MANIFEST, ArtifactStore, content_hash
+from benchmark.artifacts.store import MANIFEST, ArtifactStore
 from benchmark.cost.probes import (
     DATASET_PROBE_EPISODES,
     ENV_ALONE_STEPS,
@@ -24,8 +24,8 @@ from benchmark.cost.probes import (
     process_start_seconds,
 )
 from benchmark.cost.rates import host_name
+from benchmark.files import content_hash, read_json
 from benchmark.resolved import ResolvedRun
-from benchmark.store import read_json
 
 PROBE_VERSION = "1"
 """Part of every probe's cache key: bump it when a probe measures differently."""
@@ -102,7 +102,7 @@ def env_rate_key(task_name: str) -> dict[str, Any]:
 
 def dataset_rate_key(family: str) -> dict[str, Any]:
     """The cache key of a family's collection probe."""
-    from benchmark.datasets.artifact import dataset_key
+    from benchmark.artifacts.datasets import dataset_key
 
     return {
         "kind": "dataset-rate",

@@ -275,7 +275,7 @@ def probe_skill_training(config: Any, obs_dim: int, act_dim: int) -> SkillTraini
 
     from algorithms.skills.model import SkillModel
     from algorithms.skills.training import evaluate
-    from benchmark.skills import open_segments, train_skill_model
+    from benchmark.artifacts.skill_training import open_segments, train_skill_model
 
     started = time.perf_counter()
     length = 3 * config.horizon

@@ -27,7 +27,8 @@ from pathlib import Path
 from typing import Any
 
 from algorithms.skills.training import TrainingInterrupted
-from benchmark.artifact_plan import (
+from benchmark.artifacts.carried import carried_copy, import_carried
+from benchmark.artifacts.plan import (
     ArtifactPlan,
     PlannedArtifact,
     PlannedDataset,
@@ -35,11 +36,10 @@ from benchmark.artifact_plan import (
     build_artifact,
     plan_artifacts,
 )
-from benchmark.artifacts import ArtifactStore, CorruptArtifact
+from benchmark.artifacts.store import ArtifactStore, CorruptArtifact
 from benchmark.cost import counted, one_torch_thread
 from benchmark.launchers.display import Display
 from benchmark.resolved import ResolvedRun
-from benchmark.results_skills import carried_copy, import_carried
 
 Report = Callable[[str, str, str], None]
 """Receives a build event: ("started", name, what) or ("built" | "failed", name, detail)."""

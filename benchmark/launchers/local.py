@@ -37,8 +37,9 @@ from typing import Any
 
 import torch
 
-from benchmark.artifact_plan import plan_artifacts
-from benchmark.artifacts import MANIFEST, ArtifactStore
+from benchmark.artifacts.plan import plan_artifacts
+from benchmark.artifacts.skills import build_progress
+from benchmark.artifacts.store import MANIFEST, ArtifactStore
 from benchmark.cost import (
     PlannedCell,
     estimate_suite,
@@ -51,7 +52,6 @@ from benchmark.launchers.display import Display
 from benchmark.launchers.time_limit import TimeLimit, next_cell, why_not_started
 from benchmark.resolved import ResolvedRun
 from benchmark.runner import RunOptions, RunResult, run_cell
-from benchmark.skills import build_progress
 from benchmark.store import RunFolder
 
 

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from benchmark.artifacts import ArtifactStore
+from benchmark.artifacts.store import ArtifactStore
 from benchmark.cost import planned_work
 from benchmark.launchers.builds import build_artifacts
 from benchmark.launchers.display import Display

@@ -13,7 +13,7 @@ from typing import Any
 # Imported on first use: the CLI builds its parser from this package, and plotting libraries are
 # slow to import.
 _EXPORTS = {
-    "ReportOptions": "benchmark.report.build",
+    "ReportOptions": "benchmark.report.context",
     "ReportOutput": "benchmark.report.build",
     "generate_report": "benchmark.report.build",
     "add_report_command": "benchmark.report.cli",

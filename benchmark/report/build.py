@@ -17,10 +17,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from benchmark.report import aggregates as agg
+from benchmark.files import atomic_write_text
 from benchmark.report.aggregates import Interval
-from benchmark.report.context import ReportContext
-from benchmark.report.load import Results, ResultsError, TaskLookup, load_results
+from benchmark.report.context import ReportContext, ReportOptions
+from benchmark.report.load import Results, ResultsError, load_results
 from benchmark.report.render import render_html, render_markdown
 from benchmark.report.section import Section
 from benchmark.report.sections.aggregates import AggregatesSection, aggregates
@@ -32,29 +32,6 @@ from benchmark.report.sections.summary import summary
 from benchmark.report.sections.training import training_curves
 from benchmark.report.sections.variants import ablations, sweeps
 from benchmark.report.tables import DataTable
-from benchmark.store import atomic_write_text
-
-CURVE_REPS = 2_000
-
-
-@dataclass(frozen=True)
-class ReportOptions:
-    """What the report computes and how (every choice is stated in the report)."""
-
-    last_k: int = 3
-    """Final score: the mean of a run's last K evaluations."""
-    reps: int = agg.AGGREGATE_REPS
-    """Bootstrap replicates of the aggregate and ablation intervals (rliable's 50,000)."""
-    profile_reps: int = agg.PROFILE_REPS
-    """Replicates of performance profiles and probabilities of improvement (rliable's 2,000)."""
-    task_reps: int = agg.TASK_REPS
-    """Replicates of the per-task intervals."""
-    curve_reps: int = CURVE_REPS
-    """Replicates of the sample-efficiency bands."""
-    seed: int = 0
-    """Seed of every bootstrap."""
-    lookup: TaskLookup | None = None
-    """Task metadata (default: the task registry)."""
 
 
 @dataclass

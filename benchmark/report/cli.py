@@ -60,7 +60,8 @@ def add_report_command(subparsers: Any) -> argparse.ArgumentParser:
 
 def run_report_command(args: argparse.Namespace) -> int:
     """The `report` command's handler: exit 0, or 2 with a message for a bad RESULTS."""
-    from benchmark.report.build import ReportOptions, generate_report
+    from benchmark.report.build import generate_report
+    from benchmark.report.context import ReportOptions
     from benchmark.report.load import ResultsError
 
     for name in ("last_k", "reps", "profile_reps"):

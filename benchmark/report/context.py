@@ -8,14 +8,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from benchmark.completeness import CellProgress, completeness
 from benchmark.report import aggregates as agg
 from benchmark.report import figures as fig
-from benchmark.report.load import CellRecord, Results, VariantInfo
+from benchmark.report.load import CellRecord, Results, TaskLookup, VariantInfo
 from benchmark.report.scores import (
     FinalScoreRule,
     RunScore,
@@ -24,10 +23,29 @@ from benchmark.report.scores import (
     scores_by_cell,
 )
 
-if TYPE_CHECKING:
-    from benchmark.report.build import ReportOptions
-
 Color = tuple[float, float, float]
+
+CURVE_REPS = 2_000
+
+
+@dataclass(frozen=True)
+class ReportOptions:
+    """What the report computes and how (every choice is stated in the report)."""
+
+    last_k: int = 3
+    """Final score: the mean of a run's last K evaluations."""
+    reps: int = agg.AGGREGATE_REPS
+    """Bootstrap replicates of the aggregate and ablation intervals (rliable's 50,000)."""
+    profile_reps: int = agg.PROFILE_REPS
+    """Replicates of performance profiles and probabilities of improvement (rliable's 2,000)."""
+    task_reps: int = agg.TASK_REPS
+    """Replicates of the per-task intervals."""
+    curve_reps: int = CURVE_REPS
+    """Replicates of the sample-efficiency bands."""
+    seed: int = 0
+    """Seed of every bootstrap."""
+    lookup: TaskLookup | None = None
+    """Task metadata (default: the task registry)."""
 
 
 @dataclass(frozen=True)

@@ -13,8 +13,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from benchmark.files import atomic_write_text
 from benchmark.report.aggregates import Interval
-from benchmark.store import atomic_write_text
 
 Value = str | int | float | None
 

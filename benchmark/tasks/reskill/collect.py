@@ -10,7 +10,7 @@ not on the number of workers: same arguments, byte-identical files (`benchmark.d
 `episode_info.npy`'s controller index counts in `FAMILY_CONTROLLERS[family]`).
 
 Importing this module registers both families (`benchmark.datasets.families`); the dataset
-artifact stage (`benchmark.datasets.artifact`) collects them.
+artifact stage (`benchmark.artifacts.datasets`) collects them.
 """
 
 from __future__ import annotations

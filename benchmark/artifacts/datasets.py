@@ -13,7 +13,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from benchmark.artifacts import ArtifactStore
+from benchmark.artifacts.store import ArtifactStore
 from benchmark.datasets.families import get_data_family
 from benchmark.datasets.format import write_dataset
 

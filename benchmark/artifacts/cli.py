@@ -1,8 +1,12 @@
-"""`python -m benchmark skills FAMILY [--preset NAME] [--set KEY=VALUE ...] [--episodes N]`.
+"""The artifact subcommands: `dataset` (collect a family's demonstrations) and `skills` (train a
+skill model on them), each building (or finding) its content-addressed artifact.
 
-Builds (or finds) the skill-model artifact of a demonstration family: collects the dataset if it is
-missing, then trains the skill VAE and prior. `add_skills_command(subparsers)` adds the subcommand
-to the CLI (`benchmark/__main__.py`).
+    python -m benchmark dataset FAMILY [--episodes N] [--seed S] [--workers N]
+    python -m benchmark skills FAMILY [--preset NAME] [--set KEY=VALUE ...] [--episodes N]
+
+`add_dataset_command(subparsers)` and `add_skills_command(subparsers)` add them to the CLI
+(`benchmark/__main__.py`); their choices and help texts come from the registered data families
+and the skill presets. `skills` collects the dataset first if it is missing.
 """
 
 from __future__ import annotations
@@ -17,12 +21,79 @@ import yaml
 from pydantic import ValidationError
 
 from algorithms.skills.config import preset_names, resolve_skill_config
-from benchmark.artifacts import ArtifactStore
-from benchmark.datasets.families import data_family_names, spoken_list
+from benchmark.artifacts.datasets import dataset_artifact
+from benchmark.artifacts.store import ArtifactStore
+from benchmark.datasets.families import DataFamily, data_family_names, get_data_family, spoken_list
+from benchmark.requirements import missing_note
 
 EXIT_OK, EXIT_BAD_INPUT = 0, 2
 
 
+# ---- dataset ---------------------------------------------------------------------------------
+def add_dataset_command(subparsers: Any) -> argparse.ArgumentParser:
+    names = data_family_names()
+    families = [get_data_family(name) for name in names]
+    sources = " / ".join(dict.fromkeys(f.source for f in families))
+    collectors = "; ".join(f"{f.name}: {f.collector}" for f in families)
+    parser: argparse.ArgumentParser = subparsers.add_parser(
+        "dataset",
+        help=f"collect a {sources} demonstration dataset (content-addressed artifact)",
+        description=f"Collect a data family's demonstrations ({collectors}) and store them as "
+        "an artifact.",
+    )
+    parser.add_argument("family", choices=names, help=spoken_list(names))
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help=f"episodes to run ({_default_episodes(families)})",
+    )
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--workers", type=int, default=1, help="processes (results do not depend on it)"
+    )
+    parser.add_argument(
+        "--root", default="artifacts", help="artifact store root (default artifacts/)"
+    )
+    parser.add_argument("--no-noise", action="store_true", help="noise-free demonstrations")
+    parser.set_defaults(handler=run_dataset_command)
+    return parser
+
+
+def _default_episodes(families: list[DataFamily]) -> str:
+    """'default N, NOTE' when the families agree, else each family's default."""
+    defaults = {(f.default_episodes, f.default_episodes_note) for f in families}
+    if len(defaults) == 1:
+        [(episodes, note)] = defaults
+        return f"default {episodes}, {note}" if note else f"default {episodes}"
+    return "default per family: " + ", ".join(f"{f.name} {f.default_episodes}" for f in families)
+
+
+def family_unavailable(family: str, command: str) -> bool:
+    """Whether a family's optional packages are missing; if so, says which and how to install
+    them (before anything is written: no artifact lock, no partial folder)."""
+    absent = missing_note(get_data_family(family).requires)
+    if absent:
+        print(f"{command} {family}: the {family!r} data family {absent}", file=sys.stderr)
+    return absent is not None
+
+
+def run_dataset_command(args: argparse.Namespace) -> int:
+    if family_unavailable(args.family, "dataset"):
+        return EXIT_BAD_INPUT
+    path = dataset_artifact(
+        args.family,
+        ArtifactStore(args.root),
+        args.episodes,
+        args.seed,
+        workers=args.workers,
+        noise=not args.no_noise,
+    )
+    print(path)
+    return EXIT_OK
+
+
+# ---- skills ----------------------------------------------------------------------------------
 def add_skills_command(subparsers: Any) -> argparse.ArgumentParser:
     parser: argparse.ArgumentParser = subparsers.add_parser(
         "skills",
@@ -76,8 +147,7 @@ def parse_overrides(items: list[str], flag: str = "--set") -> dict[str, Any]:
 
 
 def run_skills_command(args: argparse.Namespace) -> int:
-    from benchmark.datasets.cli import family_unavailable
-    from benchmark.skills import skill_artifact
+    from benchmark.artifacts.skills import skill_artifact  # here: it imports torch
 
     if family_unavailable(args.family, "skills"):
         return EXIT_BAD_INPUT

@@ -9,11 +9,11 @@
 A skill-based cell needs a skill model, trained on a demonstration dataset of its task's data
 family. The plan names each distinct dataset (family, episodes, seed, noise) and each distinct skill
 model (dataset + `SkillConfig`) by the folder the artifact store keeps it in (the hashes of
-`DataFamily.dataset_key` and `benchmark.skills.skill_key`), with the cells that need it. The
-launchers build the missing ones before the cells, the cost model prices them, and the runner
-loads the one its cell was planned with. A skill model the results folder carries (a copy in
-`<results>/skills/<hash>/`, `benchmark.results_skills`) is imported, not trained, and a dataset
-all of whose skill models exist or are carried is not collected.
+`DataFamily.dataset_key` and `benchmark.artifacts.skills.skill_key`), with the cells that need
+it. The launchers build the missing ones before the cells, the cost model prices them, and the
+runner loads the one its cell was planned with. A skill model the results folder carries (a copy
+in `<results>/skills/<hash>/`, `benchmark.artifacts.carried`) is imported, not trained, and a
+dataset all of whose skill models exist or are carried is not collected.
 """
 
 from __future__ import annotations
@@ -27,11 +27,11 @@ from typing import ClassVar
 from algorithms.base import AlgorithmConfig
 from algorithms.registry import get_algorithm
 from algorithms.skills.config import SkillConfig, SkillSelection
-from benchmark.artifacts import MANIFEST, ArtifactStore
-from benchmark.datasets.artifact import DATASETS_KIND, dataset_artifact, dataset_key
+from benchmark.artifacts.carried import carry, is_carried
+from benchmark.artifacts.datasets import DATASETS_KIND, dataset_artifact, dataset_key
+from benchmark.artifacts.skills import SKILLS_KIND, build_progress, build_skills, skill_key
+from benchmark.artifacts.store import MANIFEST, ArtifactStore
 from benchmark.resolved import ResolvedRun
-from benchmark.results_skills import carry, is_carried
-from benchmark.skills import SKILLS_KIND, build_progress, build_skills, skill_key
 from benchmark.tasks import TaskSpec, get_task
 
 
@@ -245,8 +245,8 @@ def build_artifact(
         store: the artifact store it goes into.
         collectors: processes a dataset's collection may use (its bytes do not depend on it).
         results: the results folder of the launch: a skill model's training state is kept there
-            (`benchmark.skills.build_progress`) and the finished model is carried there at once
-            (so a chunk that ends before any cell uses it loses nothing).
+            (`benchmark.artifacts.skills.build_progress`) and the finished model is carried there
+            at once (so a chunk that ends before any cell uses it loses nothing).
         should_stop: a skill model's training asks it after every epoch with that epoch's
             seconds; True stops it (`TrainingInterrupted`, its state kept).
 

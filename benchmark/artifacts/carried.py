@@ -16,8 +16,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from benchmark.artifacts import MANIFEST, ArtifactStore, copy_artifact, read_manifest, verify
-from benchmark.skills import SKILLS_KIND, WEIGHT_FILES
+from benchmark.artifacts.skills import SKILLS_KIND, WEIGHT_FILES
+from benchmark.artifacts.store import (
+    MANIFEST,
+    ArtifactStore,
+    copy_artifact,
+    read_manifest,
+    verify,
+)
 
 
 class DifferentSkillModel(RuntimeError):
@@ -50,7 +56,7 @@ def weight_digests(model: Path) -> dict[str, str]:
         model: a skill-model artifact folder.
 
     Returns:
-        sha256 by file name (`benchmark.skills.WEIGHT_FILES`).
+        sha256 by file name (`benchmark.artifacts.skills.WEIGHT_FILES`).
 
     Raises:
         CorruptArtifact: its manifest is unreadable.

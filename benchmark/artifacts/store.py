@@ -9,12 +9,12 @@ corrupt or truncated artifact raises `CorruptArtifact` instead of being used.
 An artifact folder is self-describing (its `key.json` hashes to its name, its manifest lists its
 files), so it can be copied out of the store and back: `copy_artifact` copies one atomically and
 verified (a results folder carries the skill models its runs used this way), and
-`ArtifactStore.import_artifact` takes such a copy into a store that lacks it.
+`ArtifactStore.import_artifact` takes such a copy into a store that lacks it. The hash is
+`benchmark.files.content_hash`.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import shutil
 import tempfile
@@ -24,7 +24,13 @@ from typing import Any
 
 from filelock import FileLock
 
-from benchmark.store import atomic_write_text, current_umask, file_sha256
+from benchmark.files import (
+    atomic_write_text,
+    canonical_json,
+    content_hash,
+    current_umask,
+    file_sha256,
+)
 
 MANIFEST = "manifest.json"
 KEY = "key.json"
@@ -32,15 +38,6 @@ KEY = "key.json"
 
 class CorruptArtifact(RuntimeError):
     """An artifact's files do not match its manifest."""
-
-
-def canonical_json(value: Any) -> str:
-    """JSON with sorted keys and no whitespace: the same value always gives the same text."""
-    return json.dumps(value, sort_keys=True, separators=(",", ":"), default=str)
-
-
-def content_hash(value: Any, length: int = 16) -> str:
-    return hashlib.sha256(canonical_json(value).encode()).hexdigest()[:length]
 
 
 class ArtifactStore:
