@@ -120,6 +120,15 @@ def _add_run_command(commands: Any) -> None:
         help="artifact store for datasets and skill models (default: artifacts/)",
     )
     run.add_argument(
+        "--skills-from",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="DIR",
+        help="a results folder whose carried skill models (DIR/skills/<hash>/) the store may "
+        "take, verified, instead of collecting and training them; repeatable",
+    )
+    run.add_argument(
         "--launcher",
         choices=["local", "ray"],
         default="local",
@@ -235,10 +244,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"warning: {warning}", file=sys.stderr)
     results = args.results or Path("results") / suite.name
     if args.dry_run:
+        _import_skill_models(selected, args)
         return _dry_run(selected, results, args)
     prepared = _prepare_results(results, suite, cells, args)
     if not prepared.ready:
         return EXIT_FAILED if prepared.error is not None else EXIT_BAD_INPUT
+    _import_skill_models(selected, args)
     from benchmark.runner import RunOptions  # torch: not before the suite is validated
 
     # absolute: pool workers and Ray nodes may not share this process's working directory
@@ -278,6 +289,9 @@ def _selected_cells(cells: Sequence[ResolvedRun], args: argparse.Namespace) -> l
             raise ValueError("--time-limit: only the local launcher keeps a time limit")
     if args.builds_only and args.launcher != "local":
         raise ValueError("--builds-only: only the local launcher builds without running")
+    for folder in args.skills_from:
+        if not folder.is_dir():
+            raise ValueError(f"--skills-from: {folder} is not a folder (give a results folder)")
     selected = list(cells)
     if args.algorithms is not None:
         names = [n.strip() for n in args.algorithms.split(",") if n.strip()]
@@ -300,6 +314,18 @@ def _selected_cells(cells: Sequence[ResolvedRun], args: argparse.Namespace) -> l
     return selected
 
 
+def _import_skill_models(cells: Sequence[ResolvedRun], args: argparse.Namespace) -> None:
+    """`--skills-from`: take the skill models the cells need and the store lacks from the
+    results folders named, before anything plans or builds them."""
+    if not args.skills_from:
+        return
+    from benchmark.artifacts.store import ArtifactStore
+    from benchmark.launchers.builds import import_from_folders
+    from benchmark.launchers.display import Display
+
+    import_from_folders(cells, ArtifactStore(args.artifacts), args.skills_from, Display(0))
+
+
 def _resume_command(args: argparse.Namespace) -> str:
     """The command line that carries this launch on (the same cells, results and artifacts)."""
     import shlex
@@ -310,6 +336,8 @@ def _resume_command(args: argparse.Namespace) -> str:
     words += ["--artifacts", str(args.artifacts)]
     for value in args.set_values:
         words += ["--set", value]
+    for folder in args.skills_from:
+        words += ["--skills-from", str(folder)]
     for flag in ("workers", "algorithms", "shard", "time_limit"):
         value = getattr(args, flag)
         if value is not None:

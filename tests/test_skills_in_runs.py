@@ -101,6 +101,32 @@ def test_builds_only_trains_and_carries_the_model_and_starts_no_cell(write_suite
     assert model.stat().st_mtime_ns == built
 
 
+def test_skills_from_reuses_another_results_folders_model_and_builds_nothing(
+    write_suite, tmp_path, capsys
+):
+    first = ["--artifacts", str(tmp_path / "first-store"), "--workers", "1"]
+    path = write_suite(suite())
+    assert main(["run", str(path), "--results", str(tmp_path / "first"), *first]) == 0
+    [carried] = (tmp_path / "first" / "skills").iterdir()
+    other = write_suite({**suite(), "name": "other", "seeds": [1]}, "other.yaml")
+    store, results = tmp_path / "second-store", tmp_path / "second"
+    second = ["--artifacts", str(store), "--workers", "1", "--results", str(results)]
+    assert main(["run", str(other), *second, "--skills-from", str(tmp_path / "first")]) == 0
+    assert "imported" in capsys.readouterr().err
+    assert not (store / "datasets").exists()  # nothing collected, nothing trained
+    model = store / "skills" / carried.name
+    assert (model / "skill_model.pt").read_bytes() == (carried / "skill_model.pt").read_bytes()
+    assert (results / "skills" / carried.name / "manifest.json").exists()  # carried on
+
+
+def test_skills_from_a_missing_folder_is_refused_writing_nothing(write_suite, tmp_path, capsys):
+    args = ["run", str(write_suite(suite())), "--results", str(tmp_path / "r")]
+    args += ["--artifacts", str(tmp_path / "a"), "--skills-from", str(tmp_path / "nowhere")]
+    assert main(args) == 2
+    assert f"--skills-from: {tmp_path / 'nowhere'} is not a folder" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists() and not (tmp_path / "a").exists()
+
+
 def test_builds_only_is_refused_with_the_ray_launcher(write_suite, tmp_path, capsys):
     args = ["run", str(write_suite(suite())), "--results", str(tmp_path / "r")]
     assert main([*args, "--builds-only", "--launcher", "ray"]) == 2

@@ -1,6 +1,6 @@
 """A launch's build phase: the missing datasets and skill models its cells need, before any cell.
 
-The missing artifacts (`benchmark.artifact_plan`) form chains: a dataset, then the skill models
+The missing artifacts (`benchmark.artifacts.plan`) form chains: a dataset, then the skill models
 trained on it (a chain whose dataset exists holds only models). Chains are independent, so with
 more than one worker they are built in parallel, one chain per worker process, as the cost model
 schedules them (`benchmark.cost.SuiteEstimate.build_wall_seconds`); within a chain they go in
@@ -10,7 +10,7 @@ so an artifact's bytes do not depend on the number of workers. A failed build is
 launch goes on: the cells needing it fail at their start, saying that it is missing.
 
 Before any build, the skill models the store lacks and the results folder carries
-(`benchmark.results_skills`) are imported from it: a results folder from a git clone resumes its
+(`benchmark.artifacts.carried`) are imported from it: a results folder from a git clone resumes its
 suite with a fresh store, training and collecting nothing. A corrupt copy is shown as failed and
 not used (the cells needing it fail at their start, naming it).
 """
@@ -181,6 +181,24 @@ def import_carried_models(
             display.build_finished(name, "failed", f"not imported: {error}")
         else:
             display.build_finished(name, "imported", f"from {carried_copy(results, model.hash)}")
+
+
+def import_from_folders(
+    cells: Sequence[ResolvedRun], store: ArtifactStore, folders: Sequence[Path], display: Display
+) -> None:
+    """Import the skill models the cells need and the store lacks from other results folders
+    that carry them (`run --skills-from`): another suite's trained models, reused without
+    collecting or training; a corrupt copy is shown as failed and not used.
+
+    Args:
+        cells: the cells the launch runs.
+        store: the artifact store.
+        folders: results folders, searched in order (the first copy of a model is taken).
+        display: shows each import.
+    """
+    plan = plan_artifacts(cells, store)
+    for folder in folders:
+        import_carried_models(plan, store, folder, display)
 
 
 _events: Any = None

@@ -4,10 +4,10 @@ It joins the cluster at `RAY_ADDRESS` when that is set, and otherwise starts a l
 per core. Each run is a task needing one CPU; a task whose worker is lost is retried (up to
 `MAX_RETRIES` times) and resumes from the run's last checkpoint, as any resumed run does, so the
 results folder must be on a filesystem every node sees. The missing artifacts the runs need
-(`benchmark.artifact_plan`) are built first, on the driver (independent chains in parallel over its
+(`benchmark.artifacts.plan`) are built first, on the driver (independent chains in parallel over its
 cores, as the local launcher does, after importing the skill models the results folder carries),
 into the artifact store, which must be on such a filesystem too: the runs only load them (and copy
-them into the results folder, `benchmark.results_skills`). Ctrl-C behaves as with the local
+them into the results folder, `benchmark.artifacts.carried`). Ctrl-C behaves as with the local
 launcher: once asks every run to checkpoint at its next episode start and stop, twice cancels at
 once.
 """
