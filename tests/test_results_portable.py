@@ -166,7 +166,8 @@ def test_a_clone_of_the_results_folder_resumes_with_a_fresh_store(
     suite = write_suite(portable_suite([0, 1]))
     args = ["--results", str(clone), "--artifacts", str(fresh), "--workers", "1"]
     assert main(["run", str(suite), *args, "--dry-run", "--no-probe"]) == 0
-    assert "artifacts: 0 to build, 2 to reuse" in capsys.readouterr().out  # priced as free
+    out = capsys.readouterr().out  # priced as free: the model imported, its dataset not needed
+    assert "artifacts: 0 to build, 0 to reuse, 1 to import, 1 not needed" in out
 
     original_get = ArtifactStore.get_or_build
 

@@ -6,6 +6,8 @@ import math
 from collections import defaultdict
 from pathlib import Path
 
+from benchmark.artifacts.store import MANIFEST
+from benchmark.cost.builds import Build
 from benchmark.cost.estimate import CellEstimate, SuiteEstimate
 
 
@@ -93,19 +95,37 @@ def _rate_lines(estimate: SuiteEstimate) -> list[str]:
 
 
 def _artifact_lines(estimate: SuiteEstimate) -> list[str]:
-    """The artifacts the suite needs: each built (with its time) or reused."""
+    """The artifacts the suite needs: each built (with its time), reused from the store,
+    imported from the results folder's copy, or not needed (a dataset whose models are there)."""
     if not estimate.builds:
         return ["artifacts: none needed"]
-    missing = sum(1 for b in estimate.builds if not b.build.exists)
-    lines = [f"artifacts: {missing} to build, {len(estimate.builds) - missing} to reuse"]
-    for b in estimate.builds:
-        action = "reuse" if b.build.exists else "build"
-        cost = "" if b.build.exists else f"  ~{format_duration(b.seconds)}"
+    actions = [_artifact_action(b.build) for b in estimate.builds]
+    lines = [
+        f"artifacts: {actions.count('build')} to build, {actions.count('reuse')} to reuse"
+        + (f", {actions.count('import')} to import" if "import" in actions else "")
+        + (f", {actions.count('skip')} not needed" if "skip" in actions else "")
+    ]
+    notes = {
+        "import": "  (from the results folder's copy)",
+        "skip": "  (not needed: its skill models are in the store or carried)",
+    }
+    for b, action in zip(estimate.builds, actions, strict=True):
+        cost = f"  ~{format_duration(b.seconds)}" if action == "build" else notes.get(action, "")
         lines.append(
             f"  {action} {b.build.kind}/{b.build.hash}  {b.build.what} "
             f"(for {counted(b.build.cells, 'cell')}){cost}"
         )
     return lines
+
+
+def _artifact_action(build: Build) -> str:
+    """'build', 'reuse' (in the store), 'import' (a skill model the results folder carries) or
+    'skip' (a dataset all of whose skill models are in the store or carried)."""
+    if not build.exists:
+        return "build"
+    if (build.path / MANIFEST).exists():
+        return "reuse"
+    return "skip" if build.kind == "datasets" else "import"
 
 
 def _wall_time_line(estimate: SuiteEstimate, idle: bool) -> str:
