@@ -7,7 +7,7 @@
 # that copy; without --skills-from the run would collect and train it: hours). NoRefinement,
 # ReSkill and DSR then learn for 30,000 env steps each (ReSkill's residual gate stays closed that
 # long: it opens at 270k), beside a small SAC (64-64 networks, batch 64, for speed) that learns on
-# raw actions; about 7 minutes on 2 cores. `python -m benchmark report results/quickstart` writes
+# raw actions; about 6 minutes on 2 cores. `python -m benchmark report results/quickstart` writes
 # its report. One seed, a tenth of the comparison's budget and epochs of 150 high-level steps (the
 # presets: 3,000): it shows the pipeline learning, not how the methods compare (that is
 # suites/manipulation-short.yaml).
@@ -15,8 +15,8 @@ name: quickstart
 description: >-
   A demonstration, not a result. What it shows: the high-level policies of NoRefinement, ReSkill
   and DSR learning over skills of the comparison's reference-scale skill model on TableCleanup
-  within 30,000 env steps (see the training returns and the evaluations), against a small SAC on
-  raw actions. What it cannot show: how the methods compare or where they end (one seed, a tenth
+  within 30,000 env steps (in the training returns: ten evaluation episodes are too few to show
+  it at this budget), against a small SAC on raw actions. What it cannot show: how the methods compare or where they end (one seed, a tenth
   of the comparison's budget, high-level epochs of 150 skills instead of 3,000, and a SAC shrunk
   for speed).
 tasks:
