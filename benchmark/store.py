@@ -40,17 +40,17 @@ import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import yaml
 from pydantic import ValidationError
 
 from benchmark.files import (
     atomic_write_text,
+    atomic_write_with,
     content_hash,
     file_sha256,
     read_json,
-    temp_file_beside,
     write_json,
 )
 from benchmark.resolved import ResolvedRun
@@ -267,18 +267,13 @@ class RunFolder:
                 "sha256": file_sha256(Path(payload_tmp)),
                 "bytes": os.path.getsize(payload_tmp),
             }
-            fd, final_tmp = temp_file_beside(target)
-            try:
-                with os.fdopen(fd, "wb") as out, open(payload_tmp, "rb") as payload:
-                    out.write(json.dumps(header).encode() + b"\n")
+
+            def header_then_payload(out: BinaryIO) -> None:
+                out.write(json.dumps(header).encode() + b"\n")
+                with open(payload_tmp, "rb") as payload:
                     shutil.copyfileobj(payload, out, 1 << 20)
-                    out.flush()
-                    os.fsync(out.fileno())
-                os.replace(final_tmp, target)
-            except BaseException:
-                if os.path.exists(final_tmp):
-                    os.unlink(final_tmp)
-                raise
+
+            atomic_write_with(target, header_then_payload)
         finally:
             os.unlink(payload_tmp)
         (self.path / LEGACY_CHECKPOINT).unlink(missing_ok=True)  # superseded: one resume point

@@ -57,13 +57,8 @@ class ArtifactStore:
         if (final / MANIFEST).exists():
             verify(final)
             return final
-        final.parent.mkdir(parents=True, exist_ok=True)
-        with FileLock(str(final) + ".lock"):
-            if (final / MANIFEST).exists():  # another worker built it while we waited
-                verify(final)
-                return final
-            if final.exists():  # a build killed after the rename but before its manifest
-                shutil.rmtree(final)
+
+        def build_into_place() -> None:
             tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}-", dir=final.parent))
             try:
                 build(tmp)
@@ -73,7 +68,8 @@ class ArtifactStore:
             finally:
                 if tmp.exists():
                     shutil.rmtree(tmp)
-        return final
+
+        return _fill_once(final, build_into_place)
 
     def import_artifact(self, kind: str, source: Path) -> Path:
         """Copy an artifact built elsewhere (a results folder's copy) into the store, under the
@@ -105,15 +101,30 @@ class ArtifactStore:
                 f"{source}: its {KEY} hashes to {key_hash}, not to the folder's name: it is not "
                 "the artifact it is named for"
             )
-        final.parent.mkdir(parents=True, exist_ok=True)
-        with FileLock(str(final) + ".lock"):
-            if (final / MANIFEST).exists():  # another worker imported or built it meanwhile
-                verify(final)
-                return final
-            if final.exists():  # a build killed after the rename but before its manifest
-                shutil.rmtree(final)
-            copy_artifact(source, final)
-        return final
+        return _fill_once(final, lambda: copy_artifact(source, final))
+
+
+def _fill_once(final: Path, fill: Callable[[], object]) -> Path:
+    """Fill an artifact's folder once across processes: under its lock, `fill()` writes it,
+    unless another worker built or imported it while this one waited (then it is verified); a
+    folder a killed fill left without its manifest is removed first.
+
+    Args:
+        final: the artifact's folder in the store.
+        fill: writes the whole artifact, manifest last, to `final`.
+
+    Returns:
+        `final`.
+    """
+    final.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(final) + ".lock"):
+        if (final / MANIFEST).exists():  # another worker built or imported it meanwhile
+            verify(final)
+            return final
+        if final.exists():  # a fill killed after the rename but before its manifest
+            shutil.rmtree(final)
+        fill()
+    return final
 
 
 def copy_artifact(source: Path, destination: Path) -> Path:
