@@ -55,3 +55,21 @@ def test_noiseless_insertion_puts_the_nut_on_its_peg_in_at_least_six_of_eight_ep
     assert sum(episode.success for episode in episodes) >= 6, [len(e.actions) for e in episodes]
     first = episodes[0].observations[0]
     assert not object_position(first, 1).any(), "the nut scene has one object: slot 1 stays empty"
+
+
+def _first_episodes(seed: int, controller: str, count: int) -> list[int]:
+    index = data.CONTROLLERS.index(controller)
+    return [i for i in range(400) if data._episode_draws(seed, i)[1] == index][:count]
+
+
+def test_noisy_place_stack_and_insertion_mostly_reach_their_goals():
+    """A regression guard on a fixed sample, not the measurement (docs/long-horizon.md has the
+    rates over 100+ episodes): with the proportional hand and no centring on the way down, 1 of
+    these 12 noisy episodes reached its goal."""
+    controllers = ("one-cube/place", "two-cubes/place", "two-cubes/stack", "nut-peg/insert")
+    solved = {
+        name: [data.run_episode(0, i, noise=True).success for i in _first_episodes(0, name, 3)]
+        for name in controllers
+    }
+    assert sum(sum(runs) for runs in solved.values()) >= 9, solved
+    assert all(any(runs) for runs in solved.values()), solved

@@ -267,3 +267,32 @@ def test_recomputed_batch_norm_statistics_leave_the_weights_and_replace_the_runn
     assert any(not torch.equal(running[k], recomputed[k]) for k in stats_keys if "running_" in k)
     assert "final_after_batch_norm_recompute" in summaries["recomputed"]
     assert "final_after_batch_norm_recompute" not in summaries["running"]
+
+
+def test_min_iterations_raises_the_passes_per_epoch_to_the_fewest_that_reach_it(
+    tmp_path: Path,
+) -> None:
+    """A small dataset trains as long as a large one: `min_iterations` raises `epoch_cycles`
+    (never lowers it), and the cost model counts the iterations the training runs."""
+    from algorithms.skills.config import passes_per_epoch
+    from benchmark.artifacts.skill_training import train_skill_model
+    from benchmark.cost.probes import skill_iterations
+
+    config = resolve_skill_config("reskill", {"epochs": 3, "batch_size": 16})
+    assert passes_per_epoch(config, 54) == 1
+    at_least = config.model_copy(update={"min_iterations": 40})
+    # 3 epochs of p passes over 54 windows in batches of 16: 3 * (54p // 16) >= 40 first at p = 5
+    assert passes_per_epoch(at_least, 54) == 5
+    assert passes_per_epoch(at_least.model_copy(update={"epoch_cycles": 7}), 54) == 7
+
+    write_synthetic_dataset(tmp_path / "data", episodes=60)
+    overrides = {"epochs": 3, "batch_size": 16, "flow_hidden": 32, "min_iterations": 40}
+    config = resolve_skill_config("reskill", overrides)
+    summary = train_skill_model(
+        tmp_path / "data", config, tmp_path / "out", progress=False, plot=False
+    )
+    windows = summary["episodes"]["train"]
+    passes = passes_per_epoch(config, windows)
+    assert passes > 1 and summary["segments"]["passes_per_epoch"] == passes
+    assert summary["iterations"] == 3 * (passes * windows // 16) >= 40
+    assert skill_iterations(config, [20] * windows, 100)[0] == summary["iterations"]

@@ -13,6 +13,7 @@ a comment naming its source; where we chose something the papers do not specify,
 from __future__ import annotations
 
 import difflib
+import math
 from collections.abc import Mapping
 from typing import Annotated, Any, Literal
 
@@ -54,6 +55,10 @@ class SkillConfig(AlgorithmConfig):
     epoch_cycles: PositiveInt = 1
     """Passes over the training episodes per epoch (SPiRL's `epoch_cycles_train`: 10 on block
     stacking; ReSkill: 1). Each pass draws new windows; epochs x cycles is the training length."""
+    min_iterations: PositiveInt | None = None
+    """Train at least this many minibatches, raising the passes per epoch above `epoch_cycles`
+    to the fewest that reach it (`passes_per_epoch`; ours: a dataset smaller than the block
+    data's 40,000 episodes then trains as long as the block models, ~56,000). None: no minimum."""
     normalize_obs: bool = False
     """Standardise observations with the training split's mean and std (ours; the stats are saved
     in the model and applied inside `SkillModel`). SPiRL and ReSkill feed raw observations; on the
@@ -258,6 +263,28 @@ PRESETS["spirl_open_loop"] = {
     "decoder": "open_loop",  # SPiRL v1: LSTM decoder z -> a_1..a_H
     "decoder_hidden": [128],  # SPiRL: LSTM hidden 128
 }
+
+
+def passes_per_epoch(config: SkillConfig, windows_per_epoch: int) -> int:
+    """How many passes over the training windows one epoch makes.
+
+    Args:
+        config: the skill config (`epoch_cycles`, `min_iterations`, `epochs`, `batch_size`).
+        windows_per_epoch: training windows one pass draws.
+
+    Returns:
+        `epoch_cycles`, or more where `min_iterations` needs more: the fewest passes with which
+        `epochs` epochs of `passes x windows // batch` minibatches reach it.
+    """
+    cycles = config.epoch_cycles
+    if config.min_iterations is None or windows_per_epoch < 1:
+        return cycles
+    batch = min(config.batch_size, windows_per_epoch)
+    per_epoch = math.ceil(config.min_iterations / config.epochs)
+    cycles = max(cycles, math.ceil(per_epoch * batch / windows_per_epoch))
+    while config.epochs * (cycles * windows_per_epoch // batch) < config.min_iterations:
+        cycles += 1
+    return cycles
 
 
 def preset_names() -> list[str]:

@@ -26,7 +26,7 @@ from typing import Any, Protocol
 import numpy as np
 import torch
 
-from algorithms.skills.config import SkillConfig
+from algorithms.skills.config import SkillConfig, passes_per_epoch
 from algorithms.skills.model import SkillModel
 from algorithms.skills.segments import SegmentData
 
@@ -106,6 +106,8 @@ class SkillTraining:
     generator: torch.Generator
     """The reparameterisation noise."""
     batch: int
+    passes: int
+    """Passes over the training windows per epoch (`passes_per_epoch`)."""
     n_batches: int
     """Minibatches per epoch."""
     epoch: int = 0
@@ -168,7 +170,8 @@ def setup_training(data: SegmentData, config: SkillConfig) -> SkillTraining:
     if windows_per_epoch < 2:
         raise ValueError(f"{data.source}: fewer than 2 training episodes of {config.horizon} steps")
     batch = min(config.batch_size, windows_per_epoch)
-    n_batches = config.epoch_cycles * windows_per_epoch // batch
+    passes = passes_per_epoch(config, windows_per_epoch)
+    n_batches = passes * windows_per_epoch // batch
     total = config.epochs * n_batches
     vae_schedule = torch.optim.lr_scheduler.LambdaLR(
         opt_vae,
@@ -187,6 +190,7 @@ def setup_training(data: SegmentData, config: SkillConfig) -> SkillTraining:
         vae_schedule,
         generator,
         batch,
+        passes,
         n_batches,
     )
 
@@ -263,7 +267,7 @@ def train_batch(training: SkillTraining, starts: np.ndarray, index: int) -> list
 def train_epoch(
     training: SkillTraining, on_batch: Callable[[], None] = lambda: None
 ) -> dict[str, Any]:
-    """One epoch (`epoch_cycles` passes over the windows, in seeded order), then the held-out
+    """One epoch (`training.passes` passes over the windows, in seeded order), then the held-out
     metrics; appends the epoch's curve row to `training.rows` and returns it.
 
     Args:
@@ -276,7 +280,7 @@ def train_epoch(
     order = np.concatenate(
         [
             epoch_windows(data, split.train_episodes, split.train_starts, config, rng)
-            for _ in range(config.epoch_cycles)
+            for _ in range(t.passes)
         ]
     )
     sums = np.zeros(4)
@@ -462,6 +466,7 @@ def _finish(training: SkillTraining) -> dict[str, Any]:
         "segments": {
             "train": len(split.train_starts),
             "per_epoch": training.n_batches * training.batch,
+            "passes_per_epoch": training.passes,
             "validation_scored": len(split.val_starts),
         },
         "iterations": training.iteration,

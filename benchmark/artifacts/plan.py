@@ -75,8 +75,14 @@ class PlannedSkillModel:
 
     @property
     def what(self) -> str:
-        cycles = f" x {self.config.epoch_cycles} cycles" if self.config.epoch_cycles > 1 else ""
-        return f"{self.preset} skill model on {self.family}, {self.config.epochs} epochs{cycles}"
+        config = self.config
+        cycles = f" x {config.epoch_cycles} cycles" if config.epoch_cycles > 1 else ""
+        at_least = (
+            f", at least {config.min_iterations:,} iterations" if config.min_iterations else ""
+        )
+        return (
+            f"{self.preset} skill model on {self.family}, {config.epochs} epochs{cycles}{at_least}"
+        )
 
 
 PlannedArtifact = PlannedDataset | PlannedSkillModel

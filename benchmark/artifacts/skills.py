@@ -51,6 +51,7 @@ KEY_OMITTED_AT_DEFAULT = {
     "batch_norm_recompute_batches": 200,
     "loss_reduction": "sum",
     "network_style": "reskill",
+    "min_iterations": None,
 }
 """Config fields added after skill artifacts had been built: at these values they change nothing
 the training did before they existed, so the key leaves them out and those artifacts keep their

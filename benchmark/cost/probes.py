@@ -319,6 +319,8 @@ def skill_iterations(
     Returns:
         (iterations in all, validation segments scored per epoch).
     """
+    from algorithms.skills.config import passes_per_epoch
+
     if config.epoch_samples == "window_per_episode":
         per_epoch = sum(1 for w in train_windows if w > 0)
     else:
@@ -326,7 +328,7 @@ def skill_iterations(
     if per_epoch < 2:
         return 0, 0
     batch = min(config.batch_size, per_epoch)
-    iterations = config.epochs * (config.epoch_cycles * per_epoch // batch)
+    iterations = config.epochs * (passes_per_epoch(config, per_epoch) * per_epoch // batch)
     return iterations, min(config.validation_segments, validation_windows)
 
 

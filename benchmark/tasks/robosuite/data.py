@@ -53,8 +53,10 @@ from benchmark.tasks.robosuite.tasks import (
     RobosuiteEnv,
 )
 
-COLLECTOR_VERSION = "2"
-"""2: the nut-and-peg scene and its insertion (version 1: the cube scenes only)."""
+COLLECTOR_VERSION = "3"
+"""3: the controllers act through an integral hand, centre a carried cube on the way down and
+face a cube's sides to grasp it (noisy place, stack and insertion mostly reach their goals);
+2: the nut-and-peg scene and its insertion; 1: the cube scenes only."""
 DEFAULT_EPISODES = 40_000
 """As ReSkill's block data (and the skill presets' `dataset_episodes`); no paper fixes a number
 for this setting."""
@@ -146,15 +148,18 @@ def _episode_draws(seed: int, index: int) -> tuple[np.random.Generator, int, Epi
 class SceneGoalEnv(gym.Wrapper[Any, Any, Any, Any]):
     """A scene env with one episode's goal: `info["success"]` says whether `task` is done (the
     cube lifted to its height, or resting at its target with the fingers open; the nut on its peg
-    by robosuite's own check), and `act` is the scripted controller's action for it."""
+    by robosuite's own check), and `act` is the scripted controller's action for it, through an
+    integral hand (`controllers.Hand`) that `reset` starts again."""
 
     def __init__(self, env: RobosuiteEnv, task: EpisodeTask) -> None:
         super().__init__(env)
         self.task = task
         self.place_at = np.zeros(3)
+        self.hand = controllers.Hand(controllers.INTEGRAL_GAIN)
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
+        self.hand.reset()
         start = controllers.object_position(obs, self.task.slot)
         angle = self.task.direction
         way = self.task.distance * np.array([np.cos(angle), np.sin(angle)])
@@ -174,11 +179,12 @@ class SceneGoalEnv(gym.Wrapper[Any, Any, Any, Any]):
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         """The scripted controller's action for this episode's task."""
+        slot, hand = self.task.slot, self.hand
         if self.task.primitive == "lift":
-            return controllers.lift(obs, self.task.slot, self.task.height)[0]
+            return controllers.lift(obs, slot, self.task.height, hand=hand)[0]
         if self.task.primitive == "insert":
-            return controllers.insert(obs, self.task.slot)[0]
-        return controllers.carry_to(obs, self.task.slot, self.release_point(obs))[0]
+            return controllers.insert(obs, slot, hand=hand)[0]
+        return controllers.carry_to(obs, slot, self.release_point(obs), hand)[0]
 
     def achieved(self, obs: np.ndarray, env_success: float) -> bool:
         """Whether the task is done in `obs` (an insertion: robosuite's `env_success`)."""
