@@ -95,6 +95,12 @@ def yaw_of(quat: np.ndarray) -> float:
     return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
 
 
+def object_yaw(obs: np.ndarray, slot: int) -> float:
+    """The heading (rad) of the object in observation slot `slot`, from its quaternion."""
+    start = PROPRIO_DIM + slot * SLOT_DIM
+    return yaw_of(obs[start + 3 : start + 7])
+
+
 def _wrap(angle: float, period: float) -> float:
     """`angle` shifted by whole periods into [-period / 2, period / 2)."""
     return (angle + period / 2) % period - period / 2
@@ -114,9 +120,7 @@ class Scene:
     @classmethod
     def of(cls, obs: np.ndarray, slot: int = 0) -> Scene:
         fingers = obs[FINGERS]
-        start = PROPRIO_DIM + slot * SLOT_DIM
-        cube_yaw = yaw_of(obs[start + 3 : start + 7])
-        turn = _wrap(cube_yaw - yaw_of(obs[EEF_QUAT]), np.pi / 2)
+        turn = _wrap(object_yaw(obs, slot) - yaw_of(obs[EEF_QUAT]), np.pi / 2)
         return cls(obs[EEF_POS], float(fingers[0] - fingers[1]), object_position(obs, slot), turn)
 
     def near_cube(self) -> bool:
@@ -244,8 +248,7 @@ def insert(
     """Grasp the square nut in `slot` by its handle (turning the hand to the handle's heading),
     lift it over the peg's top, turn it square to the peg, lower it around the peg and let it
     drop; done once it rests low around the peg and the hand has let go."""
-    start = PROPRIO_DIM + slot * SLOT_DIM
-    nut, nut_yaw = obs[start : start + 3], yaw_of(obs[start + 3 : start + 7])
+    nut, nut_yaw = object_position(obs, slot), object_yaw(obs, slot)
     handle = nut + NUT_HANDLE * np.array([np.cos(nut_yaw), np.sin(nut_yaw), 0.0])
     eef, fingers = obs[EEF_POS], obs[FINGERS]
     offset = handle - eef
