@@ -8,13 +8,19 @@ K; without `--steps`, the whole budget), and compares its evaluation rows with t
 every stored row up to the rerun's last evaluated step, every column but wall_time, exactly (the
 files hold repr-exact floats). It also compares the provenance that can change numbers: the git
 commit and dirty flag and the package versions the run recorded against this checkout's. A finished
-run whose files changed since done.json recorded their checksums is reported as such. A skill model
+run whose files changed since done.json recorded their checksums is reported as such.
+
+A checkout vouches only for the cells that ran at its own commit, so the draw is among those; a
+folder whose cells ran at several commits (an algorithm rerun after a fix) is verified once from a
+checkout of each, and each checkout's audit is kept beside the others'. `--any-commit` draws from
+every finished cell instead, to ask whether this checkout reproduces numbers of another commit (a
+commit that differs is then a difference). A skill model
 the artifact store lacks is taken from the results folder's copy (`benchmark.artifacts.carried`),
 so a clone of the folder verifies with a fresh store, training nothing.
 
 Each cell gets a verdict (`same`, or `differs` with the differences); the exit status is 1 if any
-differs, 0 otherwise (2: nothing to verify). The audit goes to RESULTS/verify.json (the last one;
-the report may show it).
+differs, 0 otherwise (2: nothing to verify). The audit goes to RESULTS/verify.json, the last one
+per checkout commit (the report shows them).
 """
 
 from __future__ import annotations
@@ -103,6 +109,28 @@ def finished_cells(results: Path) -> list[str]:
     return [name for name in names if RunFolder(results / name).is_done()]
 
 
+def cell_commit(folder: Path) -> str:
+    """The commit a run folder's sessions ran at: its git sha, "unknown" where provenance.json
+    records none (or cannot be read), "mixed" where its sessions ran at different commits."""
+    try:
+        sessions = read_json(RunFolder(folder).provenance).get("sessions") or []
+        shas = {(session.get("git") or {}).get("sha") for session in sessions}
+    except (OSError, ValueError, AttributeError):
+        return "unknown"
+    shas.discard(None)
+    if not shas:
+        return "unknown"
+    return str(shas.pop()) if len(shas) == 1 else "mixed"
+
+
+def by_commit(results: Path, names: Sequence[str]) -> dict[str, list[str]]:
+    """The folder names grouped by `cell_commit`."""
+    groups: dict[str, list[str]] = {}
+    for name in names:
+        groups.setdefault(cell_commit(results / name), []).append(name)
+    return groups
+
+
 def verify_cell(
     folder: Path, scratch: Path, steps: int | None, artifacts: Path, current: Mapping[str, Any]
 ) -> CellVerdict:
@@ -184,21 +212,69 @@ def verify(
     artifacts: Path = Path("artifacts"),
     scratch: Path | None = None,
     report: Any = print,
-) -> dict[str, Any]:
-    """Verify `sample` finished cells of `results`; returns (and writes) the audit record."""
-    import torch
+    any_commit: bool = False,
+    each_commit: bool = False,
+) -> dict[str, dict[str, Any]]:
+    """Verify `sample` finished cells of `results` run at this checkout's commit (of any commit
+    with `any_commit`), and with `each_commit` as many of every other commit's from a worktree of
+    it (`benchmark.verify_worktree`). Keeps each audit in RESULTS/verify.json.
 
+    Returns:
+        The audits made, by checkout commit.
+
+    Raises:
+        StatusError: nothing to draw from (the message names the commits there are), or a
+            commit's worktree could not be made.
+    """
     from benchmark import provenance
-    from benchmark.launchers.local import TORCH_THREADS
 
     results = Path(results)
     done = finished_cells(results)
     if not done:
         raise StatusError(f"{results}: no finished cell to verify")
-    chosen = sorted(random.Random(seed).sample(sorted(done), min(sample, len(done))))
     current = {"git": provenance.git_state(), "packages": provenance.package_versions()}
+    commit = str((current["git"] or {}).get("sha") or "unknown")
+    groups = by_commit(results, done)
+    others = {c: names for c, names in sorted(groups.items()) if c != commit}
+    pool = done if any_commit else groups.get(commit, [])
+    if not pool and not each_commit:
+        raise StatusError(
+            f"{results}: none of its {len(done)} finished cells ran at this checkout's commit "
+            f"{commit[:12]} ({_counted(others)}); pass --each-commit to verify them from a "
+            "worktree of their commit, or --any-commit to compare them with this one"
+        )
+    audits = {}
+    if pool:
+        chosen = sorted(random.Random(seed).sample(sorted(pool), min(sample, len(pool))))
+        audits[commit] = verify_here(results, chosen, steps, artifacts, scratch, current, report)
+        audits[commit].update(sample=sample, seed=seed, finished_cells=len(done))
+        audits[commit].update(drawn_from=len(pool), any_commit=any_commit)
+    if others and not any_commit and not each_commit:
+        report(f"{sum(map(len, others.values()))} finished cells ran at other commits")
+        report(f"    ({_counted(others)}): not drawn; --each-commit verifies them too")
+    for other, names in others.items() if each_commit and not any_commit else ():
+        audits[other] = _verify_other(results, other, names, sample, steps, seed, artifacts, report)
+        audits[other].update(finished_cells=len(done), any_commit=False)
+    write_json(results / AUDIT_FILE, {"audits": _kept_audits(results, audits)})
+    return audits
+
+
+def verify_here(
+    results: Path,
+    chosen: Sequence[str],
+    steps: int | None,
+    artifacts: Path,
+    scratch: Path | None,
+    current: Mapping[str, Any],
+    report: Any = print,
+) -> dict[str, Any]:
+    """Rerun the cells `chosen` with this checkout's code; returns their audit (the draw's
+    settings are the caller's to add)."""
+    import torch
+
+    from benchmark.launchers.local import TORCH_THREADS
+
     torch.set_num_threads(TORCH_THREADS)  # as the launchers run them: the numbers depend on it
-    own_scratch = scratch is None
     where = Path(tempfile.mkdtemp(prefix="verify-")) if scratch is None else Path(scratch)
     verdicts = []
     try:
@@ -209,32 +285,96 @@ def verify(
             for line in verdict.differences + verdict.provenance_differences:
                 report(f"    {line}")
     finally:
-        if own_scratch:
+        if scratch is None:
             shutil.rmtree(where, ignore_errors=True)
-    audit = {
+    return {
         "time": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "results": str(results.resolve()),
-        "sample": sample,
         "steps": steps,
-        "seed": seed,
-        "finished_cells": len(done),
         "ok": all(v.verdict == "same" for v in verdicts),
-        "checkout": current,
+        "checkout": dict(current),
         "cells": [asdict(v) for v in verdicts],
     }
-    write_json(results / AUDIT_FILE, audit)
-    return audit
+
+
+def _verify_other(
+    results: Path,
+    commit: str,
+    names: Sequence[str],
+    sample: int,
+    steps: int | None,
+    seed: int,
+    artifacts: Path,
+    report: Any,
+) -> dict[str, Any]:
+    """The audit of another commit's cells, from a worktree of it; a commit that cannot be
+    checked out ("unknown", "mixed") gets an audit that says so."""
+    from benchmark.verify_worktree import verify_at_commit
+
+    if len(commit) != 40:
+        report(f"{len(names)} finished cells of commit {commit!r}: cannot be checked out")
+        return {"ok": False, "steps": steps, "cells": [], "error": f"commit {commit}"}
+    report(f"{len(names)} finished cells ran at {commit[:12]}: verifying from a worktree of it")
+    options = [
+        "--sample",
+        str(sample),
+        "--seed",
+        str(seed),
+        "--artifacts",
+        str(artifacts.resolve()),
+    ]
+    return verify_at_commit(
+        results,
+        commit,
+        names,
+        options=[*options, *(["--steps", str(steps)] if steps else [])],
+        report=report,
+    )
+
+
+def _counted(groups: Mapping[str, Sequence[str]]) -> str:
+    """ "4 at db3e44f75bae, 6 at ea165d72cc6d" (or "no other commit")."""
+    return ", ".join(f"{len(n)} at {c[:12]}" for c, n in groups.items()) or "no other commit"
+
+
+def read_audits(results: Path) -> dict[str, dict[str, Any]]:
+    """The audits RESULTS/verify.json keeps, by checkout commit (a file of the earlier one-audit
+    form reads as that audit's). Raises OSError or ValueError where it cannot be read."""
+    record = read_json(results / AUDIT_FILE)
+    if not isinstance(record, dict):
+        raise ValueError("expected an object")
+    audits = record.get("audits", {"": record})
+    if not isinstance(audits, dict) or not all(
+        isinstance(a, dict) and isinstance(a.get("cells"), list) for a in audits.values()
+    ):
+        raise ValueError("expected audits, each with a list of cells")
+    return {
+        key or str(((a.get("checkout") or {}).get("git") or {}).get("sha") or "unknown"): a
+        for key, a in audits.items()
+    }
+
+
+def _kept_audits(results: Path, audits: Mapping[str, dict[str, Any]]) -> dict[str, Any]:
+    """The audits of verify.json with those of these commits replaced (an unreadable file is
+    replaced whole: it is only a record of reruns, which the next verify makes again)."""
+    try:
+        kept: dict[str, Any] = read_audits(results) if (results / AUDIT_FILE).exists() else {}
+    except (OSError, ValueError):
+        kept = {}
+    kept.update(audits)
+    return dict(sorted(kept.items()))
 
 
 def add_verify_command(subparsers: Any) -> argparse.ArgumentParser:
     command = subparsers.add_parser(
         "verify",
         help="rerun a sample of finished cells and compare their evaluations and provenance",
-        description="Rerun N finished cells of a results folder (drawn with --seed) from their "
-        "own config.yaml into a scratch folder, for at least K env steps, and compare their "
-        "evaluation rows (every column but wall_time) and provenance (commit, package "
-        "versions) with the stored ones. Prints a verdict per cell, writes RESULTS/verify.json "
-        "and exits 1 on any difference.",
+        description="Rerun N finished cells of a results folder (drawn with --seed among those "
+        "run at this checkout's commit) from their own config.yaml into a scratch folder, for "
+        "at least K env steps, and compare their evaluation rows (every column but wall_time) "
+        "and provenance (commit, package versions) with the stored ones. Prints a verdict per "
+        "cell, keeps the audit in RESULTS/verify.json (the last per checkout commit) and exits 1 "
+        "on any difference.",
     )
     command.add_argument("results", type=Path, help="results folder holding suite.json")
     command.add_argument("--sample", type=int, default=1, metavar="N", help="cells (default 1)")
@@ -258,6 +398,18 @@ def add_verify_command(subparsers: Any) -> argparse.ArgumentParser:
         default=None,
         help="keep the reruns here (default: a temporary folder, removed)",
     )
+    command.add_argument(
+        "--any-commit",
+        action="store_true",
+        help="draw from every finished cell, not only those run at this checkout's commit "
+        "(does this checkout reproduce another commit's numbers?)",
+    )
+    command.add_argument(
+        "--each-commit",
+        action="store_true",
+        help="also verify the cells of every other commit, --sample of each, with that "
+        "commit's own code (a temporary git worktree of it)",
+    )
     command.set_defaults(handler=run_verify_command)
     return command
 
@@ -268,16 +420,34 @@ def run_verify_command(args: argparse.Namespace) -> int:
             print(f"{flag}: expected a positive integer, got {value}", file=sys.stderr)
             return EXIT_BAD_INPUT
     try:
-        audit = verify(
-            args.results, args.sample, args.steps, args.seed, args.artifacts, args.scratch
+        audits = verify(
+            args.results,
+            args.sample,
+            args.steps,
+            args.seed,
+            args.artifacts,
+            args.scratch,
+            any_commit=args.any_commit,
+            each_commit=args.each_commit,
         )
     except StatusError as error:
         print(f"verify: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    differing = sum(1 for c in audit["cells"] if c["verdict"] != "same")
-    print(
-        f"{len(audit['cells'])} of {audit['finished_cells']} finished cells verified: "
-        + (f"{differing} differ" if differing else "all the same")
-        + f" (audit in {Path(args.results) / AUDIT_FILE})"
-    )
+    differing = 0
+    for commit, audit in audits.items():
+        differ = sum(1 for c in audit["cells"] if c.get("verdict") != "same")
+        differing += differ + bool(audit.get("error"))
+        print(
+            f"{commit[:12]}: {len(audit['cells'])} of {audit.get('drawn_from', '?')} finished "
+            + ("cells (any commit)" if audit.get("any_commit") else "cells at this commit")
+            + f" ({audit['finished_cells']} in all) verified: "
+            + (
+                audit["error"]
+                if audit.get("error")
+                else f"{differ} differ"
+                if differ
+                else "all the same"
+            )
+        )
+    print(f"audits in {Path(args.results) / AUDIT_FILE}")
     return EXIT_DIFFERS if differing else EXIT_OK

@@ -332,48 +332,54 @@ def test_report_lines_by_measure(training) -> None:  # type: ignore[no-untyped-d
     assert (evaluation.value, evaluation.env_steps) == (pytest.approx(0.7), 9000)
 
 
-def test_provenance_shows_the_last_audit_and_the_unscored_runs(tmp_path: Path) -> None:
+def test_provenance_shows_each_commits_last_audit_and_the_unscored_runs(tmp_path: Path) -> None:
     tasks = [SyntheticTask("synthetic/succ", Score("success", 0.0, 1.0))]
     suite = SyntheticSuite("audit", tasks, ["sac"], [0, 1], known_curve, evaluations=4)
     results = write_synthetic_results(tmp_path / "audit", suite)
     same, other = sorted(p.name for p in results.iterdir() if p.is_dir())
     extra = "sac-synthetic_succ-s7-0123456789ab"  # a run of an earlier version of the suite
     shutil.copytree(results / same, results / extra)
-    (results / "verify.json").write_text(
-        json.dumps(
+    first_audit = {
+        "time": "2031-04-05T06:07:08+00:00",
+        "results": str(results.resolve()),
+        "sample": 2,
+        "steps": 2000,
+        "seed": 5,
+        "finished_cells": 2,
+        "drawn_from": 1,
+        "ok": False,
+        "checkout": {"git": {"sha": "a" * 40}},
+        "cells": [
             {
-                "time": "2031-04-05T06:07:08+00:00",
-                "results": str(results.resolve()),
-                "sample": 2,
-                "steps": 2000,
-                "seed": 5,
-                "finished_cells": 2,
-                "ok": False,
-                "cells": [
-                    {"folder": same, "verdict": "same", "rows_compared": 3, "rerun_steps": 2000},
-                    {
-                        "folder": other,
-                        "verdict": "differs",
-                        "rows_compared": 3,
-                        "rerun_steps": 2100,
-                        "differences": ["step 1000: return stored 0.5, rerun 0.25"],
-                        "provenance_differences": ["git sha: run 'a', now 'b'"],
-                    },
-                ],
-            }
-        )
-    )
+                "folder": other,
+                "verdict": "differs",
+                "rows_compared": 3,
+                "rerun_steps": 2100,
+                "differences": ["step 1000: return stored 0.5, rerun 0.25"],
+                "provenance_differences": ["package torch: run '2.0', now '2.1'"],
+            },
+        ],
+    }
+    second_audit = dict(first_audit, time="2031-04-06T00:00:00+00:00", steps=None, ok=True)
+    second_audit["cells"] = [
+        {"folder": same, "verdict": "same", "rows_compared": 3, "rerun_steps": 2000}
+    ]
+    audits = {"a" * 40: first_audit, "b" * 40: second_audit}
+    (results / "verify.json").write_text(json.dumps({"audits": audits}))
     options = ReportOptions(lookup=synthetic_lookup(tasks), **FAST)
     output = generate_report(results, tmp_path / "out", options)
     text = output.markdown.read_text()
     provenance = text[text.index("## Provenance") :]
-    assert "at 2031-04-05T06:07:08+00:00" in provenance
-    assert "2 of 2 finished cells" in provenance and "for at least 2000 env steps" in provenance
-    assert "1 differ." in provenance
-    assert f"| {same} | same | 2000 | 3 | – |" in provenance
+    # one summary per checkout commit, one table of both audits' cells
+    assert "From `aaaaaaaaaaaa`, the last `python -m benchmark verify` ran at 2031-04-05" in text
+    assert "1 of 1 finished cells run at that commit (2 in all)" in provenance
+    assert "for at least 2000 env steps" in provenance and "1 differ." in provenance
+    assert "From `bbbbbbbbbbbb`" in provenance and "for their whole budget" in provenance
+    assert "every one the same." in provenance
+    assert f"| bbbbbbbbbbbb | {same} | same | 2000 | 3 | – |" in provenance
     assert (
-        f"| {other} | differs | 2100 | 3 | 2: step 1000: return stored 0.5, rerun 0.25 … |"
-        in provenance
+        f"| aaaaaaaaaaaa | {other} | differs | 2100 | 3 | 2: step 1000: return stored 0.5, "
+        "rerun 0.25 … |" in provenance
     )
     assert f"| {extra} | not scored | finished |" in provenance
     assert extra not in text[: text.index("## Provenance")]  # not scored anywhere else
@@ -381,6 +387,11 @@ def test_provenance_shows_the_last_audit_and_the_unscored_runs(tmp_path: Path) -
     assert '<td class="status-differs">differs</td>' in html and extra in html
     source = json.loads((tmp_path / "out" / "source.json").read_text())
     assert source["runs_not_in_suite"] == [extra]
+
+    # a verify.json of the earlier one-audit form reads as that audit's commit
+    (results / "verify.json").write_text(json.dumps(first_audit))
+    text = generate_report(results, tmp_path / "out", options).markdown.read_text()
+    assert f"| aaaaaaaaaaaa | {other} | differs |" in text and "bbbbbbbbbbbb" not in text
 
     # without an audit the section says so; a corrupt one is named, not fatal
     (results / "verify.json").unlink()

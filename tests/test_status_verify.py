@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import subprocess
 
 import pytest
 
@@ -10,6 +11,7 @@ from benchmark import provenance
 from benchmark.__main__ import main
 from benchmark.files import read_json
 from benchmark.store import RunFolder
+from benchmark.verify import by_commit, cell_commit
 from tests.helpers import small_suite
 
 
@@ -47,7 +49,7 @@ def test_status_verify_and_checksums(finished, capsys):
     assert main(["verify", str(results), "--sample", "2", "--steps", "400", "--seed", "1"]) == 0
     out = capsys.readouterr().out
     assert [line.split()[0] for line in out.splitlines()[:2]] == ["same", "same"], out
-    audit = read_json(results / "verify.json")
+    audit = read_json(results / "verify.json")["audits"]["abc"]
     assert audit["ok"] and len(audit["cells"]) == 2 and audit["steps"] == 400
 
     # one stored row edited: status says modified, verify shows the difference and exits 1
@@ -68,7 +70,7 @@ def test_status_verify_and_checksums(finished, capsys):
     assert "step 200: return stored" in out
     assert "modified after it finished (checksums in done.json): evals.csv" in out
     assert f"same     {folders[1].name}" in out
-    assert not read_json(results / "verify.json")["ok"]
+    assert not read_json(results / "verify.json")["audits"]["abc"]["ok"]
 
 
 def test_verify_needs_a_finished_cell(tmp_path, capsys):
@@ -76,3 +78,77 @@ def test_verify_needs_a_finished_cell(tmp_path, capsys):
     assert main(["verify", str(tmp_path)]) == 2
     assert "no finished cell" in capsys.readouterr().err
     assert main(["status", str(tmp_path / "nope")]) == 2
+
+
+def test_verify_draws_only_the_cells_of_this_checkouts_commit(finished, capsys, monkeypatch):
+    results = finished  # both cells ran at commit "abc"
+    monkeypatch.setattr(provenance, "git_state", lambda root=None: {"sha": "def", "dirty": False})
+    capsys.readouterr()
+    assert main(["verify", str(results), "--steps", "200"]) == 2
+    err = capsys.readouterr().err
+    assert "none of its 2 finished cells ran at this checkout's commit def (2 at abc)" in err
+    assert "--any-commit" in err
+
+    # --any-commit compares them anyway: same rows, the commit a difference
+    assert main(["verify", str(results), "--steps", "200", "--any-commit"]) == 1
+    out = capsys.readouterr().out
+    assert "git sha: run 'abc', now 'def'" in out and "step" not in out.split("git sha")[0]
+
+    # each checkout's last audit is kept beside the others'
+    monkeypatch.setattr(provenance, "git_state", lambda root=None: {"sha": "abc", "dirty": False})
+    assert main(["verify", str(results), "--steps", "200"]) == 0
+    assert "1 of 2 finished cells at this commit (2 in all) verified" in capsys.readouterr().out
+    audits = read_json(results / "verify.json")["audits"]
+    assert sorted(audits) == ["abc", "def"]
+    assert audits["abc"]["ok"] and not audits["def"]["ok"] and audits["def"]["any_commit"]
+
+
+def test_cell_commit_reads_the_sessions_sha(tmp_path):
+    def folder(name, *shas):
+        path = tmp_path / name
+        path.mkdir()
+        sessions = [{"git": {"sha": sha, "dirty": False}} for sha in shas]
+        (path / "provenance.json").write_text(json.dumps({"sessions": sessions}))
+        return path
+
+    assert cell_commit(folder("one", "abc", "abc")) == "abc"
+    assert cell_commit(folder("two", "abc", "def")) == "mixed"
+    assert cell_commit(folder("none")) == "unknown"
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "provenance.json").write_text("{not json")
+    assert cell_commit(tmp_path / "bad") == "unknown"
+    assert by_commit(tmp_path, ["one", "two", "bad"]) == {
+        "abc": ["one"],
+        "mixed": ["two"],
+        "unknown": ["bad"],
+    }
+
+
+def test_verify_each_commit_reruns_another_commits_cells_with_its_own_code(
+    write_suite, tmp_path, capsys, monkeypatch
+):
+    head = provenance.git_state()  # the real one: the worktree is made of this commit
+    if not head["sha"]:
+        pytest.skip("not a git checkout")
+    monkeypatch.setattr(
+        provenance, "git_state", lambda root=None: {"sha": head["sha"], "dirty": False}
+    )
+    results = tmp_path / "results"
+    assert (
+        main(["run", str(write_suite(small_suite())), "--results", str(results), "--workers", "1"])
+        == 0
+    )
+    monkeypatch.setattr(provenance, "git_state", lambda root=None: {"sha": "def", "dirty": False})
+    capsys.readouterr()
+    code = main(["verify", str(results), "--steps", "200", "--each-commit"])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert f"1 finished cells ran at {head['sha'][:12]}: verifying from a worktree of it" in out
+    assert f"  [{head['sha'][:12]}] same " in out  # the worktree's own verify, its verdict
+    audit = read_json(results / "verify.json")["audits"][head["sha"]]
+    assert audit["ok"] and audit["checkout"]["git"]["sha"] == head["sha"]
+    assert audit["results"] == str(results.resolve()) and len(audit["cells"]) == 1
+    worktrees = subprocess.run(
+        ["git", "-C", str(provenance.REPO_ROOT), "worktree", "list"], capture_output=True, text=True
+    ).stdout
+    assert "verify-at-" not in worktrees  # the temporary worktree is gone

@@ -156,7 +156,7 @@ def generate_report(
     is reports/<suite name>/ for the default results/<suite name>). The report records the folder
     it was built from in source.json, with the run folders on disk that suite.json does not list
     (earlier versions of the suite: not scored, and named so in its Provenance section, beside the
-    last `benchmark verify` audit of RESULTS/verify.json if there is one); a default out that
+    `benchmark verify` audits of RESULTS/verify.json if there are any); a default out that
     holds the report of another results folder is refused (ResultsError: pass `out`). source.json
     also says whether the suite is complete (`cells`: `partial: N of M cells` and every cell not
     finished, with its state); a partial suite's title says so too."""

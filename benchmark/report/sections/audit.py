@@ -1,8 +1,8 @@
-"""The last reproducibility audit (`benchmark verify`, RESULTS/verify.json), if there is one."""
+"""The reproducibility audits (`benchmark verify`, RESULTS/verify.json: the last per checkout
+commit), if there are any."""
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -12,13 +12,15 @@ from benchmark.report.context import ReportContext
 from benchmark.report.render import Heading, Paragraph, Table
 from benchmark.report.section import Section
 from benchmark.report.tables import text_rows
-from benchmark.verify import AUDIT_FILE
+from benchmark.verify import AUDIT_FILE, read_audits
 
 
 @dataclass(frozen=True)
 class AuditRow:
     """One audited cell as verify.json records it (each field as written, "?" if absent)."""
 
+    commit: str
+    """The checkout's commit the audit ran from (12 characters)."""
     folder: str
     verdict: str
     rerun_steps: str
@@ -27,12 +29,13 @@ class AuditRow:
     """How many differences, and the first ("–" if none)."""
 
     @classmethod
-    def of(cls, entry: Mapping[str, Any]) -> AuditRow:
-        """The row of one entry of verify.json's `cells`."""
+    def of(cls, commit: str, entry: Mapping[str, Any]) -> AuditRow:
+        """The row of one entry of an audit's `cells`."""
         differences = list(entry.get("differences") or []) + list(
             entry.get("provenance_differences") or []
         )
         return cls(
+            commit=commit[:12],
             folder=str(entry.get("folder", "?")),
             verdict=str(entry.get("verdict", "?")),
             rerun_steps=str(entry.get("rerun_steps", "?")),
@@ -43,32 +46,50 @@ class AuditRow:
         )
 
     def shown(self) -> tuple[str, ...]:
-        return (self.folder, self.verdict, self.rerun_steps, self.rows_compared, self.differences)
+        return (
+            self.commit,
+            self.folder,
+            self.verdict,
+            self.rerun_steps,
+            self.rows_compared,
+            self.differences,
+        )
 
 
-def _read_audit(path: Path) -> tuple[dict[str, Any], list[AuditRow]]:
-    """verify.json and its rows (raises OSError, ValueError, ... where it cannot be read)."""
-    audit = json.loads(path.read_text())
-    if not isinstance(audit, dict) or not isinstance(audit.get("cells"), list):
-        raise ValueError("expected an object with a list of cells")
-    return audit, [AuditRow.of(entry) for entry in audit["cells"]]
+def _read_audits(results: Path) -> dict[str, tuple[dict[str, Any], list[AuditRow]]]:
+    """Each kept audit and its rows, by commit (raises OSError, ValueError, ... where verify.json
+    cannot be read)."""
+    return {
+        commit: (audit, [AuditRow.of(commit, entry) for entry in audit["cells"]])
+        for commit, audit in read_audits(results).items()
+    }
 
 
-def _summary(context: ReportContext, audit: Mapping[str, Any], rows: Sequence[AuditRow]) -> str:
-    """When and how the audit ran, and how many cells differ."""
+def _summary(
+    context: ReportContext, commit: str, audit: Mapping[str, Any], rows: Sequence[AuditRow]
+) -> str:
+    """When, from which commit and how the audit ran, and how many cells differ."""
     steps = audit.get("steps")
     differ = sum(r.verdict != "same" for r in rows)
     listed = {Path(c.folder).name for c in context.results.cells}
     elsewhere = [r.folder for r in rows if r.folder not in listed]
     return (
-        f"The last `python -m benchmark verify` ran at {audit.get('time', '?')} "
+        f"From `{commit[:12]}`, the last `python -m benchmark verify` ran at "
+        f"{audit.get('time', '?')} "
         + (
             f"on `{audit['results']}` "
             if audit.get("results") not in (None, str(context.results.path.resolve()))
             else ""
         )
         + f"(seed {audit.get('seed', '?')}): {len(rows)} of "
-        f"{audit.get('finished_cells', '?')} finished cells rerun from their config.yaml "
+        + (
+            f"{audit['drawn_from']} finished cells "
+            + ("(of any commit) " if audit.get("any_commit") else "run at that commit ")
+            + f"({audit.get('finished_cells', '?')} in all)"
+            if "drawn_from" in audit
+            else f"{audit.get('finished_cells', '?')} finished cells"
+        )
+        + " rerun from their config.yaml "
         + (f"for at least {steps} env steps" if steps else "for their whole budget")
         + ", their evaluation rows (every column but wall time) and provenance (commit, "
         "package versions) compared with the stored ones: "
@@ -90,8 +111,8 @@ def audit(context: ReportContext) -> Section:
         context: the scored results (verify.json is read from its results folder).
 
     Returns:
-        The audit's summary and a verdict per audited cell; where verify.json is absent or
-        unreadable, a paragraph saying so.
+        Each audit's summary (one per checkout commit) and a verdict per audited cell; where
+        verify.json is absent or unreadable, a paragraph saying so.
     """
     heading = Heading("Reproducibility audit", 3)
     path = context.results.path / AUDIT_FILE
@@ -106,13 +127,17 @@ def audit(context: ReportContext) -> Section:
             )
         )
     try:
-        recorded, rows = _read_audit(path)
+        audits = _read_audits(context.results.path)
     except (OSError, ValueError, KeyError, TypeError, AttributeError) as error:
         text = f"`{AUDIT_FILE}` cannot be read ({error}); not shown."
         return Section((heading, Paragraph(text)))
     table = Table(
-        ("folder", "verdict", "env steps rerun", "eval rows compared", "differences"),
-        text_rows(r.shown() for r in rows),
+        ("commit", "folder", "verdict", "env steps rerun", "eval rows compared", "differences"),
+        text_rows(r.shown() for _, rows in audits.values() for r in rows),
         f"Verdict per audited cell ({AUDIT_FILE})",
     )
-    return Section((heading, Paragraph(_summary(context, recorded, rows)), table))
+    summaries = tuple(
+        Paragraph(_summary(context, commit, audit, rows))
+        for commit, (audit, rows) in audits.items()
+    )
+    return Section((heading, *summaries, table))
