@@ -287,6 +287,14 @@ def passes_per_epoch(config: SkillConfig, windows_per_epoch: int) -> int:
     return cycles
 
 
+def minibatches_per_epoch(config: SkillConfig, windows_per_epoch: int) -> int:
+    """Gradient steps one epoch makes: `passes_per_epoch` passes of `windows_per_epoch` windows in
+    minibatches of `batch_size` (or of all the windows, where there are fewer), the last partial
+    minibatch dropped. The one count of training, the cost model and the plan display."""
+    batch = min(config.batch_size, windows_per_epoch)
+    return passes_per_epoch(config, windows_per_epoch) * windows_per_epoch // batch
+
+
 def preset_names() -> list[str]:
     return sorted(PRESETS)
 

@@ -26,7 +26,7 @@ from typing import Any, Protocol
 import numpy as np
 import torch
 
-from algorithms.skills.config import SkillConfig, passes_per_epoch
+from algorithms.skills.config import SkillConfig, minibatches_per_epoch, passes_per_epoch
 from algorithms.skills.model import SkillModel
 from algorithms.skills.segments import SegmentData
 
@@ -171,7 +171,7 @@ def setup_training(data: SegmentData, config: SkillConfig) -> SkillTraining:
         raise ValueError(f"{data.source}: fewer than 2 training episodes of {config.horizon} steps")
     batch = min(config.batch_size, windows_per_epoch)
     passes = passes_per_epoch(config, windows_per_epoch)
-    n_batches = passes * windows_per_epoch // batch
+    n_batches = minibatches_per_epoch(config, windows_per_epoch)
     total = config.epochs * n_batches
     vae_schedule = torch.optim.lr_scheduler.LambdaLR(
         opt_vae,

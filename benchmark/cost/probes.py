@@ -319,7 +319,7 @@ def skill_iterations(
     Returns:
         (iterations in all, validation segments scored per epoch).
     """
-    from algorithms.skills.config import passes_per_epoch
+    from algorithms.skills.config import minibatches_per_epoch
 
     if config.epoch_samples == "window_per_episode":
         per_epoch = sum(1 for w in train_windows if w > 0)
@@ -327,8 +327,7 @@ def skill_iterations(
         per_epoch = int(sum(train_windows))
     if per_epoch < 2:
         return 0, 0
-    batch = min(config.batch_size, per_epoch)
-    iterations = config.epochs * (passes_per_epoch(config, per_epoch) * per_epoch // batch)
+    iterations = config.epochs * minibatches_per_epoch(config, per_epoch)
     return iterations, min(config.validation_segments, validation_windows)
 
 

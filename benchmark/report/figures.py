@@ -7,6 +7,7 @@ matplotlib version.
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +21,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import seaborn as sns
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter
 
 from benchmark.report.aggregates import AGGREGATE_METRICS, Interval
 
@@ -27,11 +29,26 @@ DPI = 110
 STYLE = "whitegrid"
 
 
+# Okabe & Ito's colourblind-safe colours, reordered so that the first six (a suite's usual
+# methods) are far apart: seaborn's "colorblind" order puts orange, vermillion and brown among
+# them. Black is left out: the reference lines are dark grey.
+DISTINCT_COLORS = (
+    "#0072B2",  # blue
+    "#E69F00",  # orange
+    "#009E73",  # bluish green
+    "#CC79A7",  # reddish purple
+    "#56B4E9",  # sky blue
+    "#999999",  # grey
+    "#D55E00",  # vermillion
+    "#F0E442",  # yellow
+)
+
+
 def method_colors(methods: Sequence[str]) -> dict[str, tuple[float, float, float]]:
-    """A stable colour per method (seaborn's colourblind palette, then husl for many methods)."""
+    """A stable colour per method (`DISTINCT_COLORS` in order, husl for more methods)."""
     palette = (
-        sns.color_palette("colorblind", len(methods))
-        if len(methods) <= 10
+        sns.color_palette(DISTINCT_COLORS[: len(methods)])
+        if len(methods) <= len(DISTINCT_COLORS)
         else sns.color_palette("husl", len(methods))
     )
     return {
@@ -106,7 +123,7 @@ def sample_efficiency(
             ax.set_title(task, fontsize=10)
             note = (notes or {}).get(task)
             if note:
-                ax.text(0.01, 0.99, note, transform=ax.transAxes, ha="left", va="top", fontsize=7)
+                _corner_note(ax, note)
             ax.set_xlabel("env steps")
             ax.set_ylabel(ylabels.get(task, "score"))
             ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4))
@@ -116,7 +133,8 @@ def sample_efficiency(
                     "top", functions=(lambda x, n=n: x / n, lambda x, n=n: x * n)
                 )
                 top.set_xlabel(f"env steps per worker (÷ {n}, as the reference's)", fontsize=8)
-                top.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4))
+                # thousands on the tick labels: an offset text ("1e4") would sit on the title
+                top.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}k"))
         for ax in list(axes.flat)[len(tasks) :]:
             ax.set_visible(False)
         fig.legend(
@@ -129,6 +147,24 @@ def sample_efficiency(
         )
         fig.suptitle(title, fontsize=11)
     return save(fig, path)
+
+
+def _corner_note(ax: plt.Axes, note: str, width: int = 62) -> None:
+    """`note` in the panel's top left corner, wrapped, with head room above the data and the
+    reference lines so that it covers neither."""
+    lines = textwrap.wrap(note, width)
+    low, high = ax.get_ylim()
+    ax.set_ylim(low, high + (0.02 + 0.07 * len(lines)) * (high - low))
+    ax.text(
+        0.01,
+        0.99,
+        "\n".join(lines),
+        transform=ax.transAxes,
+        ha="left",
+        va="top",
+        fontsize=7,
+        bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1},
+    )
 
 
 def _interval_axis(
