@@ -152,6 +152,13 @@ def _add_run_scope_flags(run: argparse.ArgumentParser) -> None:
         "the limit, exit 0 with a summary; the same command resumes",
     )
     run.add_argument(
+        "--fill",
+        action="store_true",
+        help="with --time-limit: where no queued cell fits any more, start the shortest anyway "
+        "(if 10 min are left); it checkpoints at the limit and goes on in the next launch on "
+        "this disk",
+    )
+    run.add_argument(
         "--algorithms",
         default=None,
         metavar="NAME[,NAME]",
@@ -287,6 +294,8 @@ def _selected_cells(cells: Sequence[ResolvedRun], args: argparse.Namespace) -> l
             raise ValueError(f"--time-limit: {error}") from None
         if args.launcher != "local":
             raise ValueError("--time-limit: only the local launcher keeps a time limit")
+    if args.fill and args.time_limit is None:
+        raise ValueError("--fill: needs --time-limit (it starts cells that end at the limit)")
     if args.builds_only and args.launcher != "local":
         raise ValueError("--builds-only: only the local launcher builds without running")
     for folder in args.skills_from:
@@ -342,8 +351,9 @@ def _resume_command(args: argparse.Namespace) -> str:
         value = getattr(args, flag)
         if value is not None:
             words += [f"--{flag.replace('_', '-')}", str(value)]
-    if args.builds_only:
-        words.append("--builds-only")
+    for flag in ("fill", "builds_only"):
+        if getattr(args, flag):
+            words.append(f"--{flag.replace('_', '-')}")
     return shlex.join(words)
 
 
@@ -360,7 +370,7 @@ def _launch(
         return launch_ray(cells, results, options, Display(len(cells)))
     from benchmark.launchers.time_limit import TimeLimit
 
-    limit = TimeLimit(args.time_limit_s) if args.time_limit_s is not None else None
+    limit = TimeLimit(args.time_limit_s, args.fill) if args.time_limit_s is not None else None
     return launch(
         cells,
         results,

@@ -15,7 +15,8 @@ from algorithms.base import AlgorithmConfig, TrainContext
 from algorithms.registry import ALGORITHMS, register_algorithm
 from benchmark.__main__ import main
 from benchmark.cost import PlannedCell
-from benchmark.launchers.time_limit import TimeLimit, next_cell, parse_duration
+from benchmark.launchers import time_limit
+from benchmark.launchers.time_limit import MIN_FILL_S, TimeLimit, next_cell, parse_duration
 from benchmark.store import RunFolder
 from tests.helpers import RandomActingAlgorithm, episode_table, eval_table, small_suite
 
@@ -64,6 +65,17 @@ def test_the_longest_cell_that_fits_starts_first():
     assert next_cell(queued, None).name == "short"  # no limit: suite order
 
 
+def test_fill_starts_the_shortest_cell_that_cannot_finish_if_time_is_left():
+    queued = [PlannedCell("long", 10, 9000.0), PlannedCell("short", 10, 5000.0)]
+    queued += [PlannedCell("unknown", 10, None)]
+    assert next_cell(queued, TimeLimit(1000.0)) is None  # nothing fits
+    assert next_cell(queued, TimeLimit(1000.0, fill=True)).name == "short"
+    fits = [*queued, PlannedCell("fits", 10, 100.0)]
+    assert next_cell(fits, TimeLimit(1000.0, fill=True)).name == "fits"  # fitting comes first
+    assert next_cell(queued, TimeLimit(MIN_FILL_S, fill=True)) is None  # too little left
+    assert next_cell(queued[2:], TimeLimit(1000.0, fill=True)).name == "unknown"
+
+
 def test_limit_holds_and_the_summary_says_how_to_resume(write_suite, tmp_path, capsys):
     suite = small_suite(algorithms={"test_slow_later": {}}, budget=20_000)
     suite["eval"] = {"interval": 10_000, "episodes": 1}
@@ -99,6 +111,27 @@ def test_work_that_cannot_fit_is_not_started_and_named(write_suite, tmp_path, ca
     assert "0/1 cells done" in out and "1 not started" in out
     assert "run it with --time-limit of at least" in out
     assert not [p for p in results.iterdir() if p.is_dir()]  # nothing was begun
+
+
+def test_fill_starts_a_cell_that_cannot_finish_and_stops_it_at_the_limit(
+    write_suite, tmp_path, capsys, monkeypatch
+):
+    slow = {"slow_after": 0, "sleep_s": 0.002}  # ~400 s of sleep alone
+    suite = small_suite(algorithms={"test_slow_later": slow}, budget=200_000)
+    suite["eval"] = {"interval": 100_000, "episodes": 1}
+    results = tmp_path / "r"
+    args = ["run", str(write_suite(suite)), "--results", str(results), "--workers", "1"]
+    args += ["--artifacts", str(tmp_path / "a")]
+    assert main([*args, "--fill"]) == 2
+    assert "--fill: needs --time-limit" in capsys.readouterr().err
+    assert main([*args, "--dry-run"]) == 0  # its probe is cached: the limit is all running
+    monkeypatch.setattr(time_limit, "MIN_FILL_S", 0.0)  # a test cannot wait 10 minutes
+    assert main([*args, "--time-limit", "15s", "--fill"]) == 0
+    out = capsys.readouterr().out
+    assert "0/1 cells done (0 were done already), 0 failed, 1 stopped" in out, out
+    assert "--time-limit 15s --fill" in out  # the resume command keeps it
+    [folder] = [p for p in results.iterdir() if p.is_dir()]
+    assert RunFolder(folder).checkpoint.exists() and not RunFolder(folder).is_done()
 
 
 def test_a_suite_stopped_at_its_limit_resumes_to_the_uninterrupted_rows(

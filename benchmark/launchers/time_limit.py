@@ -8,6 +8,11 @@ little idle time. A cell predicted to need more than the whole limit is never st
 away: the summary names it with the limit it needs. The cost probes a launch runs first (about a
 minute, once per machine: they are cached) count inside the limit.
 
+With `fill` (`run --fill`), a worker that nothing fits any more starts the queued cell with the
+least predicted time anyway, where at least `MIN_FILL_S` are left: it is stopped at the limit
+like the others, and its checkpoint carries it on in the next launch on the same disk (elsewhere
+it starts again), so a chunk of a long suite leaves no core idle.
+
 At the limit less that reserve, every running cell is asked to stop: it checkpoints at its next
 episode start and the command exits 0 after its summary. Running the same command again resumes:
 a stopped cell from its checkpoint where that file is still there, from its start where it is not
@@ -29,6 +34,10 @@ typically within 10-20% on an idle machine)."""
 STOP_RESERVE_S = 120.0
 """Seconds kept at the end of the limit for the running cells' checkpoints and the exit (a tenth
 of the limit where that is less)."""
+
+MIN_FILL_S = 600.0
+"""With `fill`, the least time left (after the reserve) in which a cell that cannot finish is still
+started: less would checkpoint little more than its warm-up."""
 
 _DURATION = re.compile(r"(?:(\d+(?:\.\d+)?)h)?(?:(\d+(?:\.\d+)?)m)?(?:(\d+(?:\.\d+)?)s)?")
 
@@ -66,6 +75,8 @@ class TimeLimit:
     """The wall-clock limit of one launch, counted from its creation."""
 
     seconds: float
+    fill: bool = False
+    """Start cells that will not finish where nothing else fits (see the module docstring)."""
     started: float = field(default_factory=time.monotonic)
 
     @property
@@ -103,7 +114,8 @@ def next_cell(
     queued: Sequence[PlannedCell], limit: TimeLimit | None, slowdown: float = 1.0
 ) -> PlannedCell | None:
     """The cell to start next: the first queued one without a limit; with one, the longest
-    that fits in the time left (None: none fits).
+    that fits in the time left; where none fits and the limit has `fill`, the shortest, if
+    `MIN_FILL_S` are left (None: none to start).
 
     Args:
         queued: the cells not started yet, in suite order.
@@ -117,7 +129,9 @@ def next_cell(
     if limit is None:
         return queued[0] if queued else None
     fitting = [c for c in queued if limit.fits(c.seconds, slowdown)]
-    return max(fitting, key=lambda c: c.seconds or 0.0, default=None)
+    if fitting or not limit.fill or limit.left() - limit.reserve < MIN_FILL_S:
+        return max(fitting, key=lambda c: c.seconds or 0.0, default=None)
+    return min(queued, key=lambda c: float("inf") if c.seconds is None else c.seconds, default=None)
 
 
 def why_not_started(cell: PlannedCell, limit: TimeLimit) -> str:
