@@ -208,6 +208,8 @@ def test_a_skill_build_stopped_at_the_limit_goes_on_elsewhere_to_the_same_model(
 
     results = tmp_path / "results"
     first = ArtifactStore(tmp_path / "first-machine")
+    # its dataset collected (a collection, too, would stop at a past deadline)
+    shutil.copytree(straight.root / "datasets", first.root / "datasets")
     build_artifacts(cells, first, display, results=results, deadline=time.time())  # past: stop
     progress = build_progress(results, model.hash) / "checkpoint.pt"
     assert progress.exists() and not (first.root / "skills" / model.hash).exists()

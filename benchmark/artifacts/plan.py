@@ -254,7 +254,8 @@ def build_artifact(
             (`benchmark.artifacts.skills.build_progress`) and the finished model is carried there
             at once (so a chunk that ends before any cell uses it loses nothing).
         should_stop: a skill model's training asks it after every epoch with that epoch's
-            seconds; True stops it (`TrainingInterrupted`, its state kept).
+            seconds, a dataset's collection after every chunk of episodes; True stops it
+            (`TrainingInterrupted`, `CollectionStopped`), what it did kept.
 
     Returns:
         Its folder (verified against its manifest).
@@ -268,6 +269,7 @@ def build_artifact(
             workers=collectors,
             noise=artifact.noise,
             progress=False,
+            should_stop=should_stop,
         )
     resume_dir = build_progress(results, artifact.hash) if results is not None else None
     built = build_skills(

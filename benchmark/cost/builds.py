@@ -90,7 +90,8 @@ def required_builds(
 def build_seconds(
     build: Build, dataset_rate: Mapping[str, Any] | None, skill_rate: Mapping[str, Any] | None
 ) -> float | None:
-    """A build's estimated seconds (None when a rate it needs is unknown).
+    """A build's estimated seconds (None when a rate it needs is unknown); a dataset's counts
+    only the episodes its kept chunks (a collection stopped earlier, on this disk) do not hold.
 
     Args:
         build: the artifact.
@@ -104,7 +105,11 @@ def build_seconds(
     if build.kind == "datasets":
         if dataset_rate is None:
             return None
-        return float(config.dataset_episodes / dataset_rate["episodes_per_s"])
+        from benchmark.artifacts.datasets import kept_chunks
+        from benchmark.datasets.collection import kept_episodes
+
+        left = max(config.dataset_episodes - kept_episodes(kept_chunks(build.path)), 0)
+        return float(left / dataset_rate["episodes_per_s"])
     if skill_rate is None:
         return None
     if (build.dataset / MANIFEST).exists():

@@ -1,10 +1,25 @@
 """What every data family's collector shares: per-episode seeding and running episodes in chunks,
-in one process or a pool, with the results in episode order whatever the number of workers."""
+in one process or a pool, with the results in episode order whatever the number of workers.
+
+A collection can be kept chunk by chunk (`keeping_chunks`, which the dataset stage sets around a
+family's collection): each finished chunk is written to a folder, checksummed, and a later run of
+the same collection loads it instead of running it again (its episodes are seeded by index, so
+they are the same), and the collection can stop between chunks (`CollectionStopped`) to go on
+later. A family's collector knows nothing of it.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
+import hashlib
 import multiprocessing as mp
+import os
+import pickle
+import time
 from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
@@ -23,6 +38,72 @@ def chunks(episodes: int, size: int) -> Iterator[list[int]]:
     """Episode indices 0..episodes-1 in consecutive lists of at most `size`."""
     for start in range(0, episodes, size):
         yield list(range(start, min(start + size, episodes)))
+
+
+class CollectionStopped(RuntimeError):
+    """A kept collection stopped between chunks (its `should_stop` said so); what it ran is kept."""
+
+    def __init__(self, kept: int, episodes: int, folder: Path) -> None:
+        super().__init__(f"{kept:,} of {episodes:,} episodes collected, kept in {folder}")
+        self.kept, self.episodes, self.folder = kept, episodes, folder
+
+
+@dataclass(frozen=True)
+class _Keeping:
+    folder: Path
+    should_stop: Callable[[float], bool] | None
+
+
+_KEEPING: contextvars.ContextVar[_Keeping | None] = contextvars.ContextVar("keeping", default=None)
+
+
+@contextlib.contextmanager
+def keeping_chunks(
+    folder: Path, should_stop: Callable[[float], bool] | None = None
+) -> Iterator[None]:
+    """Within it, `run_in_chunks` keeps each finished chunk in `folder` (one folder per
+    collection: its name must say which) and loads the ones already there; with `should_stop`
+    (asked after each chunk with that chunk's seconds) it may stop early (`CollectionStopped`)."""
+    token = _KEEPING.set(_Keeping(Path(folder), should_stop))
+    try:
+        yield
+    finally:
+        _KEEPING.reset(token)
+
+
+def kept_episodes(folder: Path) -> int:
+    """How many episodes the kept chunks in `folder` hold (0 if none; by their names)."""
+    if not folder.is_dir():
+        return 0
+    total = 0
+    for path in folder.glob("*.pkl"):
+        first, last, _ = path.stem.split("-")
+        total += int(last) - int(first) + 1
+    return total
+
+
+def _chunk_name(indices: Sequence[int], digest: str) -> str:
+    return f"{indices[0]:07d}-{indices[-1]:07d}-{digest[:16]}.pkl"
+
+
+def _load_chunk(folder: Path, indices: Sequence[int]) -> list[Any] | None:
+    """A kept chunk's results, or None where there is none or it does not match its checksum
+    (then it is deleted, to be run again)."""
+    for path in folder.glob(f"{indices[0]:07d}-{indices[-1]:07d}-*.pkl"):
+        data = path.read_bytes()
+        if _chunk_name(indices, hashlib.sha256(data).hexdigest()) == path.name:
+            return list(pickle.loads(data))
+        path.unlink()
+    return None
+
+
+def _save_chunk(folder: Path, indices: Sequence[int], part: list[Any]) -> None:
+    data = pickle.dumps(part, protocol=pickle.HIGHEST_PROTOCOL)
+    folder.mkdir(parents=True, exist_ok=True)
+    final = folder / _chunk_name(indices, hashlib.sha256(data).hexdigest())
+    partial = final.with_suffix(".partial")
+    partial.write_bytes(data)
+    os.replace(partial, final)
 
 
 def run_in_chunks(
@@ -47,25 +128,45 @@ def run_in_chunks(
         Every job's results, concatenated in episode order.
     """
     size = max(1, min(50, episodes // max(1, 4 * workers) or 1))
-    jobs = [job_args(indices) for indices in chunks(episodes, size)]
+    index_lists = list(chunks(episodes, size))
+    keeping = _KEEPING.get()
+    parts: dict[int, list[T]] = {}
+    if keeping is not None:
+        for i, indices in enumerate(index_lists):
+            loaded = _load_chunk(keeping.folder, indices)
+            if loaded is not None:
+                parts[i] = loaded
+    pending = [i for i in range(len(index_lists)) if i not in parts]
+    jobs = [job_args(index_lists[i]) for i in pending]
     from tqdm import tqdm
 
     bar = tqdm(total=episodes, desc=desc, unit="ep", disable=not progress)
-    results: list[T] = []
+    bar.update(sum(len(index_lists[i]) for i in parts))
     try:
-        if workers <= 1:
-            for job in jobs:
-                part = run_chunk(job)
-                results.extend(part)
-                bar.update(len(part))
-        else:
-            with mp.get_context("spawn").Pool(workers) as pool:
-                for part in pool.imap(run_chunk, jobs):
-                    results.extend(part)
-                    bar.update(len(part))
+        with contextlib.ExitStack() as stack:
+            if workers <= 1:
+                done: Iterator[list[T]] = map(run_chunk, jobs)
+            else:
+                pool = stack.enter_context(mp.get_context("spawn").Pool(workers))
+                done = pool.imap(run_chunk, jobs)
+            started = time.monotonic()
+            for i, part in zip(pending, done, strict=False):
+                parts[i] = part
+                bar.update(len(index_lists[i]))
+                if keeping is None:
+                    continue
+                _save_chunk(keeping.folder, index_lists[i], part)
+                seconds, started = time.monotonic() - started, time.monotonic()
+                if (
+                    len(parts) < len(index_lists)
+                    and keeping.should_stop
+                    and keeping.should_stop(seconds)
+                ):
+                    kept = sum(len(index_lists[j]) for j in parts)
+                    raise CollectionStopped(kept, episodes, keeping.folder)
     finally:
         bar.close()
-    return results
+    return [result for i in range(len(index_lists)) for result in parts[i]]
 
 
 def record_until_success(

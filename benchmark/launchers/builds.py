@@ -38,6 +38,7 @@ from benchmark.artifacts.plan import (
 )
 from benchmark.artifacts.store import ArtifactStore, CorruptArtifact
 from benchmark.cost import counted, one_torch_thread
+from benchmark.datasets.collection import CollectionStopped
 from benchmark.launchers.display import Display
 from benchmark.resolved import ResolvedRun
 
@@ -82,29 +83,34 @@ def build_chain(
         results: the launch's results folder (skill models keep their training state there
             and are carried there when built).
         deadline: wall-clock time (`time.time()`) by which a skill model's training stops at
-            its last whole epoch, its state kept (None: no limit).
+            its last whole epoch, its state kept, and a dataset's collection at its last whole
+            chunk, its chunks kept in the store (None: no limit).
     """
     store = ArtifactStore(store_root)
-    failed: set[Path] = set()
+    failed: dict[Path, str] = {}
+    """The artifacts not built, each with its event: "stopped" (at the time limit) or "failed"."""
     for artifact in chain:
         name = f"{artifact.kind}/{artifact.hash}"
+        if isinstance(artifact, PlannedSkillModel) and artifact.dataset.path in failed:
+            event = failed[artifact.path] = failed[artifact.dataset.path]
+            report(event, name, f"not started: its dataset {artifact.dataset.hash} is not built")
+            continue
         report("started", name, f"{artifact.what} (for {counted(users[artifact.path], 'cell')})")
         started = time.monotonic()
         try:
-            if isinstance(artifact, PlannedSkillModel) and artifact.dataset.path in failed:
-                raise RuntimeError(
-                    f"its dataset {artifact.dataset.kind}/{artifact.dataset.hash} was not built"
-                )
             with one_torch_thread():
                 build_artifact(
                     artifact, store, collectors, results=results, should_stop=_by(deadline)
                 )
         except TrainingInterrupted as stopped:
-            failed.add(artifact.path)
+            failed[artifact.path] = "stopped"
             kept = f"; its state is kept in {results}" if results is not None else ""
             report("stopped", name, f"at the time limit: {stopped}{kept}")
+        except CollectionStopped as stopped:
+            failed[artifact.path] = "stopped"
+            report("stopped", name, f"at the time limit: {stopped} (on this disk only)")
         except Exception as error:
-            failed.add(artifact.path)
+            failed[artifact.path] = "failed"
             report("failed", name, f"{type(error).__name__}: {error}")
         else:
             report("built", name, f"in {time.monotonic() - started:.1f} s")

@@ -245,8 +245,9 @@ def _plan_within_limit(
     seconds = {
         c.cell.folder_name: None if c.seconds is None else c.seconds / share for c in estimate.cells
     }
-    # A skill model's training stops at the limit and goes on in the next launch, but a
-    # dataset's collection cannot: the cells whose dataset does not fit wait for a longer limit.
+    # A skill model's training stops at the limit and goes on in the next launch, anywhere; a
+    # dataset's collection keeps its chunks on this disk only, so one that does not fit starts
+    # only with --fill, and the cells whose dataset does not fit wait for a longer limit.
     datasets = {
         b.build.path: b.seconds if b.seconds is not None else float("inf")
         for b in estimate.builds
@@ -255,7 +256,7 @@ def _plan_within_limit(
     collected: list[float] = []
     skipped: dict[Path, float] = {}
     for dataset, dataset_seconds in sorted(datasets.items(), key=lambda item: item[1]):
-        if limit.fits_makespan([*collected, dataset_seconds], workers):
+        if limit.fill or limit.fits_makespan([*collected, dataset_seconds], workers):
             collected.append(dataset_seconds)
         else:
             skipped[dataset] = dataset_seconds
