@@ -345,3 +345,20 @@ def test_env_rate_leaves_out_a_simulators_first_step_compilation():
 
     # Timed with the first step, 300 steps would take >= 0.3 s: <= 1,000 steps/s.
     assert env_alone_rate(_SlowFirstStepEnv(), 300, seed=0) > 10_000
+
+
+def test_the_skill_probe_times_a_few_batches_whatever_the_builds_floor_of_steps(monkeypatch):
+    from algorithms.skills.config import resolve_skill_config
+    from benchmark.artifacts import skill_training
+    from benchmark.cost import probes
+
+    trained = []
+
+    def record(data_dir, config, out, **kwargs):
+        trained.append(config)
+
+    monkeypatch.setattr(skill_training, "train_skill_model", record)
+    config = resolve_skill_config("reskill", {"min_iterations": 56_000})
+    probes.probe_skill_training(config, obs_dim=4, act_dim=2)
+    [probe] = trained
+    assert probe.min_iterations is None and probe.epochs == 2  # not 56,000 steps of probe

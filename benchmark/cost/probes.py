@@ -283,7 +283,13 @@ def probe_skill_training(config: Any, obs_dim: int, act_dim: int) -> SkillTraini
     batch = config.batch_size
     episodes = max(2, math.ceil(SKILL_PROBE_BATCHES * batch / windows))
     probe_config = type(config).model_validate(
-        {**config.model_dump(), "epochs": 2, "epoch_cycles": 1, "validation_fraction": 0.0}
+        {
+            **config.model_dump(),
+            "epochs": 2,
+            "epoch_cycles": 1,
+            "min_iterations": None,  # the build's floor of gradient steps is not the probe's
+            "validation_fraction": 0.0,
+        }
     )
     with tempfile.TemporaryDirectory() as folder, one_torch_thread():
         data_dir = Path(folder) / "data"
