@@ -249,12 +249,13 @@ def verify(
         audits[commit] = verify_here(results, chosen, steps, artifacts, scratch, current, report)
         audits[commit].update(sample=sample, seed=seed, finished_cells=len(done))
         audits[commit].update(drawn_from=len(pool), any_commit=any_commit)
-    if others and not any_commit and not each_commit:
+    if each_commit and not any_commit:  # (with any_commit they were in the draw above)
+        for other, names in others.items():
+            audit = _verify_other(results, other, names, sample, steps, seed, artifacts, report)
+            audits[other] = {**audit, "finished_cells": len(done), "any_commit": False}
+    elif others and not any_commit:
         report(f"{sum(map(len, others.values()))} finished cells ran at other commits")
         report(f"    ({_counted(others)}): not drawn; --each-commit verifies them too")
-    for other, names in others.items() if each_commit and not any_commit else ():
-        audits[other] = _verify_other(results, other, names, sample, steps, seed, artifacts, report)
-        audits[other].update(finished_cells=len(done), any_commit=False)
     write_json(results / AUDIT_FILE, {"audits": _kept_audits(results, audits)})
     return audits
 

@@ -97,6 +97,16 @@ def _load_chunk(folder: Path, indices: Sequence[int]) -> list[Any] | None:
     return None
 
 
+def _load_kept(folder: Path, index_lists: Sequence[Sequence[int]]) -> dict[int, list[Any]]:
+    """The kept chunks' results, by chunk number (those not kept, or corrupt, left out)."""
+    parts = {}
+    for i, indices in enumerate(index_lists):
+        loaded = _load_chunk(folder, indices)
+        if loaded is not None:
+            parts[i] = loaded
+    return parts
+
+
 def _save_chunk(folder: Path, indices: Sequence[int], part: list[Any]) -> None:
     data = pickle.dumps(part, protocol=pickle.HIGHEST_PROTOCOL)
     folder.mkdir(parents=True, exist_ok=True)
@@ -130,12 +140,7 @@ def run_in_chunks(
     size = max(1, min(50, episodes // max(1, 4 * workers) or 1))
     index_lists = list(chunks(episodes, size))
     keeping = _KEEPING.get()
-    parts: dict[int, list[T]] = {}
-    if keeping is not None:
-        for i, indices in enumerate(index_lists):
-            loaded = _load_chunk(keeping.folder, indices)
-            if loaded is not None:
-                parts[i] = loaded
+    parts: dict[int, list[T]] = {} if keeping is None else _load_kept(keeping.folder, index_lists)
     pending = [i for i in range(len(index_lists)) if i not in parts]
     jobs = [job_args(index_lists[i]) for i in pending]
     from tqdm import tqdm

@@ -93,7 +93,13 @@ def _summary(
         + (f"for at least {steps} env steps" if steps else "for their whole budget")
         + ", their evaluation rows (every column but wall time) and provenance (commit, "
         "package versions) compared with the stored ones: "
-        + (f"{differ} differ." if differ else "every one the same.")
+        + (
+            f"not verified ({audit['error']})."
+            if audit.get("error")
+            else f"{differ} differ."
+            if differ
+            else "every one the same."
+        )
         + (
             f" Audited folders not in this suite ({len(elsewhere)}): "
             + ", ".join(f"`{n}`" for n in elsewhere)
