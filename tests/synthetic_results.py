@@ -217,7 +217,8 @@ def _write_run(
         _write_episodes(run, suite, task, method, seed, int(steps[n - 1]))
     if status == "done":
         budget = suite.interval * (suite.evaluations - 1)
-        write_json(run.done, {"steps": budget, "evaluations": n})
+        # a wall time that differs by seed, so that the run-time table has a range to show
+        write_json(run.done, {"steps": budget, "evaluations": n, "wall_time": 60.0 * (seed + 1)})
     elif status == "failed":
         run.mark_failed("synthetic failure: NaN in loss", "Traceback ...", int(steps[n - 1]))
 

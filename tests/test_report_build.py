@@ -200,6 +200,11 @@ def test_statuses_are_reported_not_hidden(synthetic: Path, report) -> None:  # t
     (row,) = [r for r in final if r["method"] == "ppo" and r["task"] == "synthetic/ret"]
     assert (row["runs"], row["cells"], row["failed"]) == (3, 4, 1)
     assert "synthetic/raw" in " ".join(report.notes)  # the raw-return task is flagged
+    # the run time of the finished runs only: ppo's done seeds of its 4 x 3 cells
+    ppo = [c for c in results.cells if c.method == "ppo" and c.status == "done"]
+    hours = sum(60.0 * (c.seed + 1) for c in ppo) / 3600
+    steps_per_s = len(ppo) * 9000 / (hours * 3600)
+    assert f"| ppo | {len(ppo)} | {hours:.2f} | 1-4 | {steps_per_s:.0f} |" in markdown
 
 
 def test_ablation_sweep_and_reference_tables(synthetic: Path, report) -> None:  # type: ignore[no-untyped-def]

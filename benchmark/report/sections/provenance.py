@@ -1,5 +1,6 @@
 """Provenance: the evaluation protocol, every cell and its status (each one not scored named with
-its reason), what the report left out, and the package versions of the runs and of the report."""
+its reason), what the report left out, the package versions of the runs and of the report, the
+code and the run time of each method."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from dataclasses import dataclass
 from benchmark.report.context import ReportContext
 from benchmark.report.render import Block, BulletList, Heading, Paragraph, Table
 from benchmark.report.section import Section, joined
+from benchmark.report.sections.runtime import runtime
 from benchmark.report.tables import DataTable, Value, shown, text_rows
 from benchmark.store import RunFolder
 
@@ -103,6 +105,7 @@ def provenance(context: ReportContext, notes: Sequence[str]) -> Section:
         _notes(notes),
         _versions(context),
         _commits(context),
+        runtime(context),
         _cells(context),
     )
 
