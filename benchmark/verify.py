@@ -440,7 +440,7 @@ def run_verify_command(args: argparse.Namespace) -> int:
         differing += differ + bool(audit.get("error"))
         print(
             f"{commit[:12]}: {len(audit['cells'])} of {audit.get('drawn_from', '?')} finished "
-            + ("cells (any commit)" if audit.get("any_commit") else "cells at this commit")
+            + ("cells of any commit" if audit.get("any_commit") else "cells run at it")
             + f" ({audit['finished_cells']} in all) verified: "
             + (
                 audit["error"]

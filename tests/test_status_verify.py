@@ -97,7 +97,7 @@ def test_verify_draws_only_the_cells_of_this_checkouts_commit(finished, capsys, 
     # each checkout's last audit is kept beside the others'
     monkeypatch.setattr(provenance, "git_state", lambda root=None: {"sha": "abc", "dirty": False})
     assert main(["verify", str(results), "--steps", "200"]) == 0
-    assert "1 of 2 finished cells at this commit (2 in all) verified" in capsys.readouterr().out
+    assert "abc: 1 of 2 finished cells run at it (2 in all) verified" in capsys.readouterr().out
     audits = read_json(results / "verify.json")["audits"]
     assert sorted(audits) == ["abc", "def"]
     assert audits["abc"]["ok"] and not audits["def"]["ok"] and audits["def"]["any_commit"]
