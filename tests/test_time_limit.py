@@ -98,13 +98,18 @@ def test_limit_holds_and_the_summary_says_how_to_resume(write_suite, tmp_path, c
     assert RunFolder(folder).checkpoint.exists() and not RunFolder(folder).is_done()
 
 
-def test_work_that_cannot_fit_is_not_started_and_named(write_suite, tmp_path, capsys):
-    slow = {"slow_after": 0, "sleep_s": 0.002}  # ~400 s of sleep alone
+def _a_cell_that_cannot_fit(write_suite, tmp_path):
+    """`run` arguments of a one-cell suite of ~400 s of sleep alone, and its results folder."""
+    slow = {"slow_after": 0, "sleep_s": 0.002}
     suite = small_suite(algorithms={"test_slow_later": slow}, budget=200_000)
     suite["eval"] = {"interval": 100_000, "episodes": 1}
     results = tmp_path / "r"
     args = ["run", str(write_suite(suite)), "--results", str(results), "--workers", "1"]
-    args += ["--artifacts", str(tmp_path / "a")]
+    return [*args, "--artifacts", str(tmp_path / "a")], results
+
+
+def test_work_that_cannot_fit_is_not_started_and_named(write_suite, tmp_path, capsys):
+    args, results = _a_cell_that_cannot_fit(write_suite, tmp_path)
     assert main([*args, "--dry-run"]) == 0  # its probe is cached: the limit is all running
     assert main([*args, "--time-limit", "20s"]) == 0
     out = capsys.readouterr().out
@@ -116,12 +121,7 @@ def test_work_that_cannot_fit_is_not_started_and_named(write_suite, tmp_path, ca
 def test_fill_starts_a_cell_that_cannot_finish_and_stops_it_at_the_limit(
     write_suite, tmp_path, capsys, monkeypatch
 ):
-    slow = {"slow_after": 0, "sleep_s": 0.002}  # ~400 s of sleep alone
-    suite = small_suite(algorithms={"test_slow_later": slow}, budget=200_000)
-    suite["eval"] = {"interval": 100_000, "episodes": 1}
-    results = tmp_path / "r"
-    args = ["run", str(write_suite(suite)), "--results", str(results), "--workers", "1"]
-    args += ["--artifacts", str(tmp_path / "a")]
+    args, results = _a_cell_that_cannot_fit(write_suite, tmp_path)
     assert main([*args, "--fill"]) == 2
     assert "--fill: needs --time-limit" in capsys.readouterr().err
     assert main([*args, "--dry-run"]) == 0  # its probe is cached: the limit is all running

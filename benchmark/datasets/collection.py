@@ -82,14 +82,19 @@ def kept_episodes(folder: Path) -> int:
     return total
 
 
+def _chunk_stem(indices: Sequence[int]) -> str:
+    """The first and last episode of a chunk, as its file names begin (`kept_episodes` reads it)."""
+    return f"{indices[0]:07d}-{indices[-1]:07d}"
+
+
 def _chunk_name(indices: Sequence[int], digest: str) -> str:
-    return f"{indices[0]:07d}-{indices[-1]:07d}-{digest[:16]}.pkl"
+    return _chunk_stem(indices) + f"-{digest[:16]}.pkl"
 
 
 def _load_chunk(folder: Path, indices: Sequence[int]) -> list[Any] | None:
     """A kept chunk's results, or None where there is none or it does not match its checksum
     (then it is deleted, to be run again)."""
-    for path in folder.glob(f"{indices[0]:07d}-{indices[-1]:07d}-*.pkl"):
+    for path in folder.glob(_chunk_stem(indices) + "-*.pkl"):
         data = path.read_bytes()
         if _chunk_name(indices, hashlib.sha256(data).hexdigest()) == path.name:
             return list(pickle.loads(data))
