@@ -13,11 +13,15 @@ SB3 interleaved with rounds of ours, after those of the floor) is reported besid
 
 Throughput: env steps per second of training on Pendulum-v1 with one gradient step per env step,
 256-256 networks, batch 256, a 1e6 replay buffer, after a warm-up of `WARMUP` uniform random steps
-(learning_starts = `WARMUP` in both, so that every measured step does one update). Ours and SB3's
-SAC run in the same process with the same torch thread count (`torch.set_num_threads(1)` for both:
-one core each, as a benchmark suite runs one training per core). The rounds alternate between the
-two, so that a change of machine load affects both alike; the ratio is of the median round times.
-Reported (ours / SB3), not a target: the target is the update's ratio to its matmul floor.
+(learning_starts = `WARMUP` in all, so that every measured step does one update), against two
+peers with the same settings: Stable-Baselines3 (torch) and sbx (Stable-Baselines3 in JAX,
+jit-compiled; the optional `bench` extra: skipped, with a message, where it is not installed).
+All run in this process on one thread each (`torch.set_num_threads(1)`; XLA's CPU client with one
+intra-op thread, set before JAX is first imported: one core each, as a suite runs one training per
+core). Ours trains as every run does, with denormals flushed to zero (`flushed_denormals`); the
+peers as they ship (XLA flushes on CPU by default, torch does not). The rounds interleave sbx, SB3
+and ours, so that a change of machine load affects all alike; the ratios are of the median round
+times. Target: ours / sbx ≥ `SBX_TARGET` (SB3's ratio is reported beside it).
 
 Memory: the peak RSS (VmHWM) of a fresh process holding a SAC with its full 1e6 replay buffer on a
 MetaWorld-sized space (39-d observation, 4-d action), once allocated (numpy commits the pages only
@@ -27,6 +31,7 @@ when written) and once every slot is written (as after 1e6 env steps).
 from __future__ import annotations
 
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -43,6 +48,7 @@ from algorithms.common.replay import Batch
 from algorithms.common.sac_core import SACCore
 from algorithms.sac import SAC, SACConfig
 from benchmark.context import RunContext
+from benchmark.seeding import flushed_denormals
 
 WARMUP = 1000
 """Random env steps that fill the buffer before learning (5 Pendulum episodes)."""
@@ -51,6 +57,8 @@ MEASURED = 600
 ROUNDS = 3
 FLOOR_TARGET = 2.0
 """The issue's target: one update at most twice the time of its own 16 matmuls."""
+SBX_TARGET = 1.2
+"""The target: our env steps/s at least 1.2x sbx's (JAX), the fastest peer measured."""
 FLOOR_ROUNDS = 7
 """Interleaved rounds of floor and ours, then of SB3 and ours (the ratios are of the medians)."""
 FLOOR_CALLS = 60
@@ -81,28 +89,32 @@ class _Ours:
     def run(self, steps: int) -> float:
         """Train `steps` more env steps (continuing from the last reset); the seconds taken."""
         self.ctx.env.budget += steps
-        start = time.perf_counter()
-        self.algo.train(self.ctx)
-        return time.perf_counter() - start
+        with flushed_denormals():  # as every training process runs
+            start = time.perf_counter()
+            self.algo.train(self.ctx)
+            return time.perf_counter() - start
+
+
+def _peer_settings() -> dict[str, Any]:
+    """The SAC settings both peers (SB3 and sbx share the constructor) train with: ours."""
+    return {
+        "learning_starts": WARMUP,
+        "batch_size": 256,
+        "buffer_size": 1_000_000,
+        "train_freq": 1,
+        "gradient_steps": 1,
+        "policy_kwargs": {"net_arch": [256, 256]},
+        "seed": 0,
+        "verbose": 0,
+    }
 
 
 class _SB3:
     def __init__(self) -> None:
         from stable_baselines3 import SAC as SB3SAC
 
-        self.model = SB3SAC(
-            "MlpPolicy",
-            gym.make("Pendulum-v1"),
-            learning_starts=WARMUP,
-            batch_size=256,
-            buffer_size=1_000_000,
-            train_freq=1,
-            gradient_steps=1,
-            policy_kwargs={"net_arch": [256, 256]},
-            seed=0,
-            device="cpu",
-            verbose=0,
-        )
+        env = gym.make("Pendulum-v1")
+        self.model = SB3SAC("MlpPolicy", env, device="cpu", **_peer_settings())
         self.model.learn(WARMUP)  # the warm-up fill, no updates yet
 
     def run(self, steps: int) -> float:
@@ -111,43 +123,71 @@ class _SB3:
         return time.perf_counter() - start
 
 
-@pytest.mark.usefixtures("one_torch_thread")
-def test_sac_throughput_vs_sb3(benchmark: Any) -> None:
-    ours, sb3 = _Ours(), _SB3()
-    ours_times: list[float] = []
-    sb3_times: list[float] = []
+class _SBX(_SB3):
+    """sbx's SAC (JAX, jit-compiled) with the same settings; its first round compiles."""
 
-    def sb3_round() -> None:
-        # pytest-benchmark times only our SAC; SB3's round runs, untimed by it, just before each
-        # of ours (interleaved, so that both see the same machine load).
-        sb3_times.append(sb3.run(MEASURED))
+    def __init__(self) -> None:
+        if "jax" not in sys.modules:  # XLA reads its flags once, at its first import
+            os.environ["XLA_FLAGS"] = (
+                os.environ.get("XLA_FLAGS", "")
+                + " --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+            )
+        from sbx import SAC as SBXSAC
+
+        self.model = SBXSAC("MlpPolicy", gym.make("Pendulum-v1"), **_peer_settings())
+        self.model.learn(WARMUP)  # the warm-up fill, no updates yet
+        self.model.learn(10, reset_num_timesteps=False)  # and the jit compile of the update
+
+
+def _sbx_or_none() -> _SBX | None:
+    """sbx's SAC, or None (with a message) where the optional `bench` extra is not installed."""
+    try:
+        return _SBX()
+    except ImportError as error:
+        print(f"\nsbx not installed ({error}): pip install -e '.[bench]' to compare against it")
+        return None
+
+
+@pytest.mark.usefixtures("one_torch_thread")
+def test_sac_throughput_vs_peers(benchmark: Any) -> None:
+    ours, sb3, sbx = _Ours(), _SB3(), _sbx_or_none()
+    times: dict[str, list[float]] = {"ours": [], "sb3": [], "sbx": []}
+
+    def peer_rounds() -> None:
+        # pytest-benchmark times only our SAC; the peers' rounds run, untimed by it, just before
+        # each of ours (interleaved, so that all see the same machine load).
+        if sbx is not None:
+            times["sbx"].append(sbx.run(MEASURED))
+        times["sb3"].append(sb3.run(MEASURED))
 
     def ours_round() -> None:
-        ours_times.append(ours.run(MEASURED))
+        times["ours"].append(ours.run(MEASURED))
 
-    benchmark.pedantic(ours_round, setup=sb3_round, rounds=ROUNDS, iterations=1)
+    benchmark.pedantic(ours_round, setup=peer_rounds, rounds=ROUNDS, iterations=1)
 
-    ours_sps = MEASURED / statistics.median(ours_times)
-    sb3_sps = MEASURED / statistics.median(sb3_times)
-    ratio = ours_sps / sb3_sps
+    sps = {key: MEASURED / statistics.median(values) for key, values in times.items() if values}
+    ratios = {f"ours_over_{peer}": sps["ours"] / sps[peer] for peer in sps if peer != "ours"}
     benchmark.extra_info.update(
         env="Pendulum-v1",
-        torch_threads=1,
+        threads=1,
         measured_steps_per_round=MEASURED,
         warmup_steps=WARMUP,
-        ours_steps_per_s=round(ours_sps, 1),
-        sb3_steps_per_s=round(sb3_sps, 1),
-        ours_round_s=[round(t, 3) for t in ours_times],
-        sb3_round_s=[round(t, 3) for t in sb3_times],
-        ratio_ours_over_sb3=round(ratio, 3),
+        steps_per_s={key: round(value, 1) for key, value in sps.items()},
+        round_s={key: [round(t, 3) for t in values] for key, values in times.items()},
+        **{key: round(value, 3) for key, value in ratios.items()},
+        sbx_target=SBX_TARGET,
     )
-    print(
-        f"\nSAC throughput on Pendulum-v1, 1 torch thread: ours {ours_sps:.1f} env steps/s, "
-        f"SB3 {sb3_sps:.1f} env steps/s, ratio {ratio:.2f}"
-    )
-    # Both did exactly one gradient step per measured env step.
+    rates = ", ".join(f"{key} {value:.1f}" for key, value in sps.items())
+    shown = ", ".join(f"{key} {value:.2f}" for key, value in ratios.items())
+    print(f"\nSAC throughput on Pendulum-v1, 1 thread each, env steps/s: {rates}; {shown}")
+    # Each did exactly one gradient step per measured env step.
     assert ours.algo.core.num_updates == ROUNDS * MEASURED
     assert sb3.model._n_updates == ROUNDS * MEASURED
+    if sbx is not None:
+        assert sbx.model._n_updates == ROUNDS * MEASURED + 10
+        assert ratios["ours_over_sbx"] >= SBX_TARGET, (
+            f"ours / sbx = {ratios['ours_over_sbx']:.2f} < {SBX_TARGET} ({rates})"
+        )
 
 
 def _ms_per_call(fn: Callable[[], object], calls: int) -> float:

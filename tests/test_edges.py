@@ -5,6 +5,7 @@ and nothing written."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import subprocess
@@ -172,7 +173,8 @@ BAD_SUITES: dict[str, tuple[object, list[str], list[str]]] = {
     "unbuildable_suggestion": (
         small_suite(tasks=["gym/Pendulum-v0"]),
         [],
-        ["unknown task 'gym/Pendulum-v0'; did you mean 'gym/Pendulum-v1'"],
+        # (where JAX is installed, gymnasium's 'gym/phys2d/Pendulum-v0' is suggested too)
+        ["unknown task 'gym/Pendulum-v0'; did you mean ", "'gym/Pendulum-v1'"],
     ),
 }
 
@@ -192,7 +194,8 @@ def test_bad_suite_exits_2_with_no_traceback_and_writes_nothing(case, tmp_path, 
     for line in expected:
         assert line in err, err
     assert "Traceback" not in err and "<unicode string>" not in err and "NoneType" not in err
-    assert "phys2d" not in err, "no suggestion that needs jax"
+    if importlib.util.find_spec("jax") is None:
+        assert "phys2d" not in err, "no suggestion that needs jax where it is not installed"
     assert "Value error" not in err and "(got dict)" not in err
     if set_values:
         assert f"{path}: budget" not in err, "a --set problem is not blamed on the file"
