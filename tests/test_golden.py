@@ -12,7 +12,10 @@ default copies pass on their own machine, so both sets hold the same code's numb
 
 To re-record after a change that is meant to change numbers: `GOLDEN_UPDATE=1 pytest
 tests/test_golden.py` (the default copies; `GOLDEN_UPDATE=platform` this machine's platform
-copies), and say why in the commit message.
+copies), and say why in the commit message. A session sees one platform, so a change to a run's
+numbers also bumps that run's version in `NUMERICS` and re-records the copies it can; each copy set
+records the version it holds (`runs/<algorithm>.numerics`), and a run whose copies on this platform
+hold an older version is skipped, saying so, until a machine of that platform records them.
 """
 
 from __future__ import annotations
@@ -57,6 +60,9 @@ TASKS = [
     SyntheticTask("synthetic/raw", None),
 ]
 FAST = {"reps": 300, "profile_reps": 100, "task_reps": 300, "curve_reps": 100}
+NUMERICS = {"sac": 2, "dsr": 1}
+"""The version of each golden run's numbers, bumped by a change meant to change them. sac 2: the
+critics' one-output layer as a matrix-vector product per member (`EnsembleLinear`, 2026-12-24)."""
 
 TINY_SKILLS: dict[str, Any] = {
     "dataset_episodes": 12,
@@ -172,23 +178,41 @@ def weights_digest(model_file: Path) -> str:
     return digest.hexdigest()
 
 
-def test_seeded_runs_and_skill_model_are_unchanged(write_suite, tmp_path):
+def recorded_numerics(algorithm: str) -> int:
+    """The numbers' version that this platform's copies of `algorithm`'s run hold (1: before
+    versions were recorded)."""
+    path = golden_path(f"runs/{algorithm}.numerics")
+    return int(path.read_text()) if path.is_file() else 1
+
+
+@pytest.mark.parametrize("algorithm", ["sac", "dsr"])
+def test_seeded_run_is_unchanged(algorithm, write_suite, tmp_path):
+    """A seeded run's evaluation, episode and diagnostics rows; DSR's also its skill model's."""
+    recorded = recorded_numerics(algorithm)
+    if not UPDATE and recorded != NUMERICS[algorithm]:
+        pytest.skip(
+            f"the golden copies of {algorithm}'s run for {numerics_platform()} hold its numbers "
+            f"version {recorded}, the code's is {NUMERICS[algorithm]}: record them on this "
+            "platform (GOLDEN_UPDATE=1, or =platform where it has copies of its own)"
+        )
     artifacts = tmp_path / "artifacts"
-    for algorithm, suite in (("sac", SAC_SUITE), ("dsr", DSR_SUITE)):
-        results = tmp_path / algorithm
-        path = write_suite(suite, f"{algorithm}.yaml")
-        stores = ["--results", str(results), "--artifacts", str(artifacts)]
-        code = main(["run", str(path), *stores, "--workers", "1"])
-        assert code == 0
-        run = only_run(results)
-        evals = (run / "evals.csv").read_text()
-        check(f"runs/{algorithm}.evals.csv", without_columns(evals, {"wall_time"}))
-        check(f"runs/{algorithm}.episodes.csv", (run / "episodes.csv").read_bytes())
-        check(f"runs/{algorithm}.diagnostics.jsonl", (run / "diagnostics.jsonl").read_bytes())
-    [skills] = [p for p in (artifacts / "skills").iterdir() if p.is_dir()]
-    record = f"key {skills.name}\nweights {weights_digest(skills / 'skill_model.pt')}\n"
-    check("skills/tiny_reskill.txt", record.encode())
-    check("skills/tiny_reskill.curves.csv", (skills / "curves.csv").read_bytes())
+    results = tmp_path / algorithm
+    suite = {"sac": SAC_SUITE, "dsr": DSR_SUITE}[algorithm]
+    path = write_suite(suite, f"{algorithm}.yaml")
+    stores = ["--results", str(results), "--artifacts", str(artifacts)]
+    assert main(["run", str(path), *stores, "--workers", "1"]) == 0
+    run = only_run(results)
+    evals = (run / "evals.csv").read_text()
+    check(f"runs/{algorithm}.evals.csv", without_columns(evals, {"wall_time"}))
+    check(f"runs/{algorithm}.episodes.csv", (run / "episodes.csv").read_bytes())
+    check(f"runs/{algorithm}.diagnostics.jsonl", (run / "diagnostics.jsonl").read_bytes())
+    if UPDATE:
+        check(f"runs/{algorithm}.numerics", f"{NUMERICS[algorithm]}\n".encode())
+    if algorithm == "dsr":
+        [skills] = [p for p in (artifacts / "skills").iterdir() if p.is_dir()]
+        record = f"key {skills.name}\nweights {weights_digest(skills / 'skill_model.pt')}\n"
+        check("skills/tiny_reskill.txt", record.encode())
+        check("skills/tiny_reskill.curves.csv", (skills / "curves.csv").read_bytes())
 
 
 @pytest.mark.skipif(UPDATE, reason="recording")

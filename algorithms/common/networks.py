@@ -166,7 +166,9 @@ class SquashedGaussianActor(SquashedGaussianPolicy):
 
 class EnsembleLinear(nn.Module):
     """`n_members` independent linear layers with stacked weights: input `[E, B, in]` (or `[B, in]`,
-    shared by every member), output `[E, B, out]`, one `torch.baddbmm` for all members.
+    shared by every member), output `[E, B, out]`, one `torch.baddbmm` for all members; a layer of
+    one output (a critic's head) is one `torch.addmv` per member instead (a batched matmul with
+    one column runs a general kernel ~4x slower than the matrix-vector product on CPU).
 
     `weight[e]` is member e's `nn.Linear.weight` transposed (`[in, out]`); `bias[e, 0]` is its bias.
     Initialised like `nn.Linear` (uniform in ±1/sqrt(in) for weight and bias).
@@ -188,6 +190,12 @@ class EnsembleLinear(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.dim() == 2:
             x = x.expand(self.n_members, *x.shape)
+        if self.out_dim == 1:
+            columns = [
+                torch.addmv(self.bias[e, 0], x[e], self.weight[e, :, 0])
+                for e in range(self.n_members)
+            ]
+            return torch.stack(columns).unsqueeze(-1)
         return torch.baddbmm(self.bias, x, self.weight)
 
     def extra_repr(self) -> str:

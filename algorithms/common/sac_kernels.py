@@ -2,22 +2,28 @@
 
 `SACKernels` is what `algorithms.common.sac_core` calls; each of its methods gives what the module
 or optimiser it is handed gives (`critic(obs, action)`, `actor.sample(obs)`, `loss.backward()`,
-`optimizer.step()`), bit for bit, and falls back to exactly that where no kernel covers the module
-(`tests/test_sac_kernels_match_autograd.py` pins it).
+`optimizer.step()`) with the same ops, and falls back to exactly that where no kernel covers the
+module (`tests/test_sac_kernels_match_autograd.py` pins the states after a few updates to within
+float32 rounding: on the AVX2 EPYC of 2026-12-24 the actor's weights differ in their last bits
+after one update, before the head's change as after it).
 
 Speed on CPU (one update is 16 matmuls of 256×256×256; the target is at most 2× their time,
 measured in one process by `benchmarks/bench_sac_throughput.py`):
 - the critics (a `QEnsemble`, both members in one batched matmul per layer) run through
   `_EnsembleKernels` and the actor's trunk and head through `_ActorKernels`: their forward and
-  backward written out with the same ops that autograd runs (`baddbmm`/`addmm`, the activation
-  in place, `bmm`/`mm` with a transposed operand per gradient; the update's results are bit for
-  bit those of the autograd version), into buffers kept from one update to the next; only the
-  small `[B, A]` squash and log-density stay in autograd. The gain is mostly not autograd's but
-  the allocator's: each fresh `[2, 256, 256]` tensor came from memory returned to the system, so
-  the op that first wrote it paid its page faults (~170 per update before, none now); measured
-  side by side on a busy machine, update / floor went from ~2.3 to ~1.95-2.05 (the actor
-  kernels ~0.05 of it). Where a network is not one these cover (SPiRL's actor, a custom critic),
-  or the critics' weight gradients are wanted, it runs through its module and autograd;
+  backward written out with the same ops that autograd runs (`baddbmm`/`addmm`, the activation in
+  place, `bmm`/`mm` with a transposed operand per gradient; the critics' one-output head is `addmv`
+  per member, as `EnsembleLinear` computes it, with `mv` and an outer product for its gradients),
+  into buffers kept from one update to the next; only the small `[B, A]` squash and log-density stay
+  in autograd. The head was a `baddbmm` with one column until 2026-12-24: MKL's batched matmul runs
+  that shape ~4x slower than a matrix-vector product (~250 µs against ~60 µs a call for `[2, 256,
+  256] × [2, 256, 1]` on an AVX2 EPYC), which made one update ~8% slower (the numbers changed then:
+  `tests/test_golden.py`, `NUMERICS`). The kernels' gain is mostly not autograd's but the
+  allocator's: each fresh `[2, 256, 256]` tensor came from memory returned to the system, so the op
+  that first wrote it paid its page faults (~170 per update before, none now); measured side by side
+  on a busy machine, update / floor went from ~2.3 to ~1.95-2.05 (the actor kernels ~0.05 of it).
+  Where a network is not one these cover (SPiRL's actor, a custom critic), or the critics' weight
+  gradients are wanted, it runs through its module and autograd;
 - the actor loss backpropagates through the critics without their weight gradients (`frozen`);
 - Adam is the fused kernel (one pass per tensor), called directly (`_AdamStep`: torch.optim's
   per-step bookkeeping cost about as much as the kernel).
@@ -225,7 +231,12 @@ class _EnsembleKernels:
             _activate(h, self.slope)
         self.generation[tag] = self.generation.get(tag, 0) + 1
         last = self.layers[-1]
-        return torch.baddbmm(last.bias, h, last.weight).squeeze(-1)
+        if last.out_dim != 1:
+            return torch.baddbmm(last.bias, h, last.weight).squeeze(-1)
+        q = h.new_empty(self.n_members, batch)
+        for e in range(self.n_members):  # as `EnsembleLinear` computes a one-output layer
+            torch.addmv(last.bias[e, 0], h[e], last.weight[e, :, 0], out=q[e])
+        return q
 
     def _layer_inputs(self, tag: str, batch: int) -> list[torch.Tensor]:
         saved = self._saved[(tag, batch)]
@@ -245,7 +256,11 @@ class _EnsembleKernels:
         self, inputs: list[torch.Tensor], grad: torch.Tensor, k: int, buffers: list[torch.Tensor]
     ) -> torch.Tensor:
         """From the gradient of layer k's output to that of layer k − 1's pre-activation."""
-        out = torch.bmm(grad, self.layers[k].weight.transpose(1, 2), out=buffers[k - 1])
+        weight_t = self.layers[k].weight.transpose(1, 2)
+        if grad.shape[-1] == 1:  # an outer product: what `addmv`'s backward computes
+            out = torch.mul(grad, weight_t, out=buffers[k - 1])
+        else:
+            out = torch.bmm(grad, weight_t, out=buffers[k - 1])
         _activation_backward(out, inputs[k], self.slope)
         return out
 
@@ -257,7 +272,11 @@ class _EnsembleKernels:
         for k in range(len(self.layers) - 1, -1, -1):
             layer = self.layers[k]
             weight_grad, bias_grad = _grad_buffers(layer.weight, layer.bias)
-            torch.bmm(inputs[k].transpose(1, 2), grad, out=weight_grad)
+            if layer.out_dim == 1:  # a matrix-vector product per member, as `addmv`'s backward
+                for e in range(self.n_members):
+                    torch.mv(inputs[k][e].t(), grad[e, :, 0], out=weight_grad[e, :, 0])
+            else:
+                torch.bmm(inputs[k].transpose(1, 2), grad, out=weight_grad)
             torch.sum(grad, 1, keepdim=True, out=bias_grad)
             if k > 0:
                 grad = self._backprop_hidden(inputs, grad, k, buffers)
