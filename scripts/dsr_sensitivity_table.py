@@ -45,15 +45,9 @@ def _diagnostics(run: Path) -> list[dict[str, float]]:
     return [json.loads(line) for line in lines if line.strip()]
 
 
-def _epoch_env_steps(run: Path) -> int:
-    """An epoch's env steps: where the first epoch's diagnostics were logged."""
-    first = _diagnostics(run)[0]
-    return int(first["step"] / first["epoch"])
-
-
-def _per_epoch(run: Path) -> dict[int, tuple[list[float], list[float]]]:
-    """Epoch index (1-based) → (returns, mean weights) of the training episodes ending in it."""
-    size = _epoch_env_steps(run)
+def _per_epoch(run: Path, size: int) -> dict[int, tuple[list[float], list[float]]]:
+    """Epoch index (1-based) → (returns, mean weights) of the training episodes ending in it,
+    for epochs of `size` env steps."""
     epochs: dict[int, tuple[list[float], list[float]]] = defaultdict(lambda: ([], []))
     with (run / "episodes.csv").open() as f:
         for row in csv.DictReader(f):
@@ -66,7 +60,10 @@ def _per_epoch(run: Path) -> dict[int, tuple[list[float], list[float]]]:
 def _summarise(run: Path) -> dict[str, float]:
     with (run / "evals.csv").open() as f:
         evals = [float(row["return"]) for row in csv.DictReader(f)]
-    epochs = _per_epoch(run)
+    diagnostics = _diagnostics(run)
+    first = diagnostics[0]
+    size = int(first["step"] / first["epoch"])  # an epoch's env steps: where epoch 1 was logged
+    epochs = _per_epoch(run, size)
     means = {e: statistics.fmean(r) for e, (r, _) in epochs.items()}
     last = max(epochs)
     out = {
@@ -76,15 +73,13 @@ def _summarise(run: Path) -> dict[str, float]:
         "train_best": max(means.values()),
         "train_last": means[last],
     }
-    size = _epoch_env_steps(run)
-    diagnostics = _diagnostics(run)
     by_step = {int(d["step"]): d for d in diagnostics}
     for steps in STEPS_SHOWN:
         _, weights = epochs.get(steps // size, ([], []))
         out[f"w{steps}"] = statistics.fmean(weights) if weights else float("nan")
         out[f"wsd{steps}"] = statistics.pstdev(weights) if weights else float("nan")
         out[f"rnd{steps}"] = float(by_step.get(steps, {}).get("rnd_error", float("nan")))
-    out["scale"] = float(diagnostics[0].get("rnd_error_scale", float("nan")))
+    out["scale"] = float(first.get("rnd_error_scale", float("nan")))
     return out
 
 

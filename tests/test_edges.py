@@ -142,6 +142,9 @@ def test_broken_plugin_in_a_fresh_process(plugins, tmp_path):
 
 # -- bad suites: every problem, only real ones, blamed on what caused it --------------------------
 
+_JAX = importlib.util.find_spec("jax") is not None
+"""JAX installed (the optional `bench` extra): gymnasium then registers its phys2d ids too."""
+
 BAD_SUITES: dict[str, tuple[object, list[str], list[str]]] = {
     # name: (file content, set values, expected lines (substrings))
     "schema_and_names": (
@@ -173,8 +176,10 @@ BAD_SUITES: dict[str, tuple[object, list[str], list[str]]] = {
     "unbuildable_suggestion": (
         small_suite(tasks=["gym/Pendulum-v0"]),
         [],
-        # (where JAX is installed, gymnasium's 'gym/phys2d/Pendulum-v0' is suggested too)
-        ["unknown task 'gym/Pendulum-v0'; did you mean ", "'gym/Pendulum-v1'"],
+        # (where JAX is installed, gymnasium's 'gym/phys2d/Pendulum-v0' is suggested first)
+        ["unknown task 'gym/Pendulum-v0'; did you mean ", "'gym/Pendulum-v1'"]
+        if _JAX
+        else ["unknown task 'gym/Pendulum-v0'; did you mean 'gym/Pendulum-v1'"],
     ),
 }
 
@@ -194,7 +199,7 @@ def test_bad_suite_exits_2_with_no_traceback_and_writes_nothing(case, tmp_path, 
     for line in expected:
         assert line in err, err
     assert "Traceback" not in err and "<unicode string>" not in err and "NoneType" not in err
-    if importlib.util.find_spec("jax") is None:
+    if not _JAX:
         assert "phys2d" not in err, "no suggestion that needs jax where it is not installed"
     assert "Value error" not in err and "(got dict)" not in err
     if set_values:

@@ -256,8 +256,9 @@ class _EnsembleKernels:
         self, inputs: list[torch.Tensor], grad: torch.Tensor, k: int, buffers: list[torch.Tensor]
     ) -> torch.Tensor:
         """From the gradient of layer k's output to that of layer k − 1's pre-activation."""
-        weight_t = self.layers[k].weight.transpose(1, 2)
-        if grad.shape[-1] == 1:  # an outer product: what `addmv`'s backward computes
+        layer = self.layers[k]
+        weight_t = layer.weight.transpose(1, 2)
+        if layer.out_dim == 1:  # an outer product: what `addmv`'s backward computes
             out = torch.mul(grad, weight_t, out=buffers[k - 1])
         else:
             out = torch.bmm(grad, weight_t, out=buffers[k - 1])
