@@ -212,3 +212,24 @@ def test_each_cells_commit_is_listed_and_a_method_on_two_commits_is_flagged(tmp_
     text = (tmp_path / "out" / "report.md").read_text()
     assert "Mixed code: sac ran more than one commit" in text
     assert "ppo" not in text.split("Mixed code:")[1].split("\n")[0]
+
+
+def test_a_sweep_task_with_only_its_base_is_named_in_the_legend() -> None:
+    """A partial sweep: one task has sweep points, the other only its base run; the base line of
+    the second is in the legend under its task's name, so no line on the figure is unlabelled."""
+    import matplotlib.pyplot as plt
+
+    from benchmark.report.aggregates import Interval
+    from benchmark.report.figures import SweepPoint, _sweep_axis
+
+    iv = Interval(1.0, 0.5, 1.5)
+    points = [SweepPoint({"c": c}, {"push": iv}, None) for c in (0.2, 0.6)]
+    base = {"push": Interval(2.0, 1.0, 3.0), "cleanup": Interval(3.0, 2.0, 4.0)}
+    colors = {"push": (0.0, 0.0, 1.0), "cleanup": (1.0, 0.0, 0.0)}
+    fig, ax = plt.subplots()
+    try:
+        _sweep_axis(ax, "c", True, points, ["push", "cleanup"], colors, base)
+        _, labels = ax.get_legend_handles_labels()
+    finally:
+        plt.close(fig)
+    assert sorted(labels) == ["cleanup (base only: no sweep point yet)", "push"]

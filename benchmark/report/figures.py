@@ -387,11 +387,12 @@ def _sweep_series(
     color: tuple[float, ...],
     lw: float,
     label: str,
-) -> None:
+) -> bool:
+    """Draw one series; False (nothing drawn) where no point has an interval."""
     xs = _sweep_x(ax, key, points)
     order = [i for i in np.argsort(xs, kind="stable") if intervals[i] is not None]
     if not order:
-        return
+        return False
     chosen = [intervals[i] for i in order]
     est = np.array([iv.estimate for iv in chosen if iv is not None])
     lo = np.array([iv.low for iv in chosen if iv is not None])
@@ -409,6 +410,7 @@ def _sweep_series(
         elinewidth=1,
         label=label,
     )
+    return True
 
 
 def _sweep_axis(
@@ -421,7 +423,7 @@ def _sweep_axis(
     base: Mapping[str, Interval],
 ) -> None:
     for task in tasks:
-        _sweep_series(
+        drawn = _sweep_series(
             ax,
             key,
             connect,
@@ -432,4 +434,7 @@ def _sweep_axis(
             task,
         )
         if task in base:
-            ax.axhline(base[task].estimate, color=colors[task], ls=":", lw=1)
+            # A task no sweep point has reached yet (a partial suite) shows only its base line,
+            # which then needs its own legend entry.
+            label = None if drawn else f"{task} (base only: no sweep point yet)"
+            ax.axhline(base[task].estimate, color=colors[task], ls=":", lw=1, label=label)
