@@ -25,6 +25,7 @@ from benchmark.report.render import render_html, render_markdown
 from benchmark.report.section import Section
 from benchmark.report.sections.aggregates import AggregatesSection, aggregates
 from benchmark.report.sections.audit import audit
+from benchmark.report.sections.diagnostics import diagnostics
 from benchmark.report.sections.per_task import final_scores, sample_efficiency
 from benchmark.report.sections.provenance import provenance
 from benchmark.report.sections.references import references
@@ -70,6 +71,7 @@ def report_sections(context: ReportContext) -> tuple[list[Section], AggregatesSe
         final_scores(context),
         sample_efficiency(context),
         training_curves(context),
+        diagnostics(context),
         ablations(context),
         sweeps(context),
         references(context),

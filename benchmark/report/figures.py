@@ -56,6 +56,11 @@ def method_colors(methods: Sequence[str]) -> dict[str, tuple[float, float, float
     }
 
 
+def _steps_label(x: float, _: object) -> str:
+    """An env-step tick in thousands (`20k`)."""
+    return f"{x / 1000:g}k"
+
+
 def save(fig: Figure, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=DPI, bbox_inches="tight", metadata={"Software": None})
@@ -134,7 +139,7 @@ def sample_efficiency(
                 )
                 top.set_xlabel(f"env steps per worker (÷ {n}, as the reference's)", fontsize=8)
                 # thousands on the tick labels: an offset text ("1e4") would sit on the title
-                top.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}k"))
+                top.xaxis.set_major_formatter(FuncFormatter(_steps_label))
         for ax in list(axes.flat)[len(tasks) :]:
             ax.set_visible(False)
         fig.legend(
@@ -438,3 +443,49 @@ def _sweep_axis(
             # which then needs its own legend entry.
             label = None if drawn else f"{task} (base only: no sweep point yet)"
             ax.axhline(base[task].estimate, color=colors[task], ls=":", lw=1, label=label)
+
+
+def diagnostics_plot(
+    method: str,
+    curves: Mapping[str, Mapping[str, Curve]],
+    colors: Mapping[str, tuple[float, float, float]],
+    path: Path,
+) -> Path:
+    """A panel per logged quantity of one method: a line per task (its runs' mean), shaded from
+    their minimum to their maximum; a log axis where a panel's values are all positive and span
+    at least 100x."""
+    keys = list(curves)
+    ncols = min(4, len(keys))
+    nrows = math.ceil(len(keys) / ncols)
+    with sns.axes_style(STYLE):
+        fig, axes = plt.subplots(
+            nrows, ncols, figsize=(3.6 * ncols, 2.6 * nrows), squeeze=False, layout="constrained"
+        )
+        handles: dict[str, Any] = {}
+        for ax, key in zip(axes.flat, keys, strict=False):
+            for task, curve in curves[key].items():
+                (line,) = ax.plot(curve.steps, curve.mean, color=colors[task], lw=1.4)
+                handles.setdefault(task, line)
+                if curve.runs > 1:
+                    ax.fill_between(
+                        curve.steps, curve.low, curve.high, color=colors[task], alpha=0.2
+                    )
+            low = min(float(c.low.min()) for c in curves[key].values())
+            high = max(float(c.high.max()) for c in curves[key].values())
+            if low > 0 and high >= 100 * low:
+                ax.set_yscale("log")
+            ax.set_title(key, fontsize=9)
+            ax.tick_params(labelsize=8)
+            ax.xaxis.set_major_formatter(FuncFormatter(_steps_label))
+        for ax in list(axes.flat)[len(keys) :]:
+            ax.set_visible(False)
+        fig.legend(
+            list(handles.values()),
+            list(handles),
+            loc="outside lower center",
+            ncols=min(4, len(handles)),
+            fontsize=9,
+            frameon=False,
+        )
+        fig.suptitle(f"{method}: training diagnostics against env steps", fontsize=11)
+    return save(fig, path)
