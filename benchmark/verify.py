@@ -10,13 +10,17 @@ files hold repr-exact floats). It also compares the provenance that can change n
 commit and dirty flag and the package versions the run recorded against this checkout's. A finished
 run whose files changed since done.json recorded their checksums is reported as such.
 
-A checkout vouches only for the cells that ran at its own commit, so the draw is among those; a
-folder whose cells ran at several commits (an algorithm rerun after a fix) is verified once from a
-checkout of each, and each checkout's audit is kept beside the others'. `--any-commit` draws from
-every finished cell instead, to ask whether this checkout reproduces numbers of another commit (a
-commit that differs is then a difference). A skill model
-the artifact store lacks is taken from the results folder's copy (`benchmark.artifacts.carried`),
-so a clone of the folder verifies with a fresh store, training nothing.
+A seeded run gives the same rows only on CPUs with the same kernels (its numerics platform,
+`benchmark.provenance.numerics_platform`, which provenance.json records per session), so the
+draw is among the cells that ran on this machine's platform (or recorded none); the others are
+counted and left to a machine of theirs. A checkout vouches only for the cells that ran at its
+own commit, so the draw is among those; a folder whose cells ran at several commits (an
+algorithm rerun after a fix) is verified once from a checkout of each, and each checkout's audit
+is kept beside the others'. `--any-commit` draws from every finished cell instead, to ask whether
+this checkout reproduces numbers of another commit (a commit that differs is then a difference).
+A skill model the artifact store lacks is taken from the results folder's copy
+(`benchmark.artifacts.carried`), so a clone of the folder verifies with a fresh store, training
+nothing.
 
 Each cell gets a verdict (`same`, or `differs` with the differences); the exit status is 1 if any
 differs, 0 otherwise (2: nothing to verify). The audit goes to RESULTS/verify.json, the last one
@@ -31,7 +35,7 @@ import random
 import shutil
 import sys
 import tempfile
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -109,18 +113,46 @@ def finished_cells(results: Path) -> list[str]:
     return [name for name in names if RunFolder(results / name).is_done()]
 
 
+def _sessions_value(folder: Path, key: Callable[[Mapping[str, Any]], Any]) -> str:
+    """One value of a run folder's provenance sessions: "unknown" where none records it (or
+    provenance.json cannot be read), "mixed" where the sessions differ."""
+    try:
+        sessions = read_json(RunFolder(folder).provenance).get("sessions") or []
+        values = {key(session) for session in sessions}
+    except (OSError, ValueError, AttributeError):
+        return "unknown"
+    values.discard(None)
+    if not values:
+        return "unknown"
+    return str(values.pop()) if len(values) == 1 else "mixed"
+
+
 def cell_commit(folder: Path) -> str:
     """The commit a run folder's sessions ran at: its git sha, "unknown" where provenance.json
     records none (or cannot be read), "mixed" where its sessions ran at different commits."""
-    try:
-        sessions = read_json(RunFolder(folder).provenance).get("sessions") or []
-        shas = {(session.get("git") or {}).get("sha") for session in sessions}
-    except (OSError, ValueError, AttributeError):
-        return "unknown"
-    shas.discard(None)
-    if not shas:
-        return "unknown"
-    return str(shas.pop()) if len(shas) == 1 else "mixed"
+    return _sessions_value(folder, lambda session: (session.get("git") or {}).get("sha"))
+
+
+def cell_platform(folder: Path) -> str:
+    """The numerics platform a run folder's sessions ran on (e.g. "AVX2-AuthenticAMD"),
+    "unknown" where provenance.json records none, "mixed" where its sessions differ."""
+    return _sessions_value(folder, lambda session: session.get("numerics"))
+
+
+def split_by_platform(
+    results: Path, names: Sequence[str], platform: str
+) -> tuple[list[str], dict[str, list[str]]]:
+    """The cells a machine of `platform` can rerun to the same rows (those that ran on it, or
+    recorded no platform), and the others grouped by their platform."""
+    here: list[str] = []
+    elsewhere: dict[str, list[str]] = {}
+    for name in names:
+        recorded = cell_platform(results / name)
+        if recorded in (platform, "unknown"):
+            here.append(name)
+        else:
+            elsewhere.setdefault(recorded, []).append(name)
+    return here, elsewhere
 
 
 def by_commit(results: Path, names: Sequence[str]) -> dict[str, list[str]]:
@@ -229,9 +261,20 @@ def verify(
     from benchmark import provenance
 
     results = Path(results)
-    done = finished_cells(results)
-    if not done:
+    finished = finished_cells(results)
+    if not finished:
         raise StatusError(f"{results}: no finished cell to verify")
+    platform = provenance.numerics_platform()
+    done, elsewhere = split_by_platform(results, finished, platform)
+    if not done:
+        raise StatusError(
+            f"{results}: none of its {len(finished)} finished cells ran on this machine's "
+            f"numerics platform {platform} ({_counted(elsewhere, 'on')}); a seeded run "
+            "reproduces its rows only there: verify them on a machine of that platform"
+        )
+    if elsewhere:
+        report(f"{len(finished) - len(done)} finished cells ran on other numerics platforms")
+        report(f"    ({_counted(elsewhere, 'on')}): not drawn; a machine of theirs verifies them")
     current = {"git": provenance.git_state(), "packages": provenance.package_versions()}
     commit = str((current["git"] or {}).get("sha") or "unknown")
     groups = by_commit(results, done)
@@ -247,12 +290,13 @@ def verify(
     if pool:
         chosen = sorted(random.Random(seed).sample(sorted(pool), min(sample, len(pool))))
         audits[commit] = verify_here(results, chosen, steps, artifacts, scratch, current, report)
-        audits[commit].update(sample=sample, seed=seed, finished_cells=len(done))
-        audits[commit].update(drawn_from=len(pool), any_commit=any_commit)
+        audits[commit].update(sample=sample, seed=seed, finished_cells=len(finished))
+        audits[commit].update(drawn_from=len(pool), any_commit=any_commit, platform=platform)
     if each_commit and not any_commit:  # (with any_commit they were in the draw above)
         for other, names in others.items():
             audit = _verify_other(results, other, names, sample, steps, seed, artifacts, report)
-            audits[other] = {**audit, "finished_cells": len(done), "any_commit": False}
+            audits[other] = {**audit, "finished_cells": len(finished), "any_commit": False}
+            audits[other]["platform"] = platform
     elif others and not any_commit:
         report(f"{sum(map(len, others.values()))} finished cells ran at other commits")
         report(f"    ({_counted(others)}): not drawn; --each-commit verifies them too")
@@ -333,9 +377,12 @@ def _verify_other(
     )
 
 
-def _counted(groups: Mapping[str, Sequence[str]]) -> str:
-    """ "4 at db3e44f75bae, 6 at ea165d72cc6d" (or "no other commit")."""
-    return ", ".join(f"{len(n)} at {c[:12]}" for c, n in groups.items()) or "no other commit"
+def _counted(groups: Mapping[str, Sequence[str]], at: str = "at") -> str:
+    """ "4 at db3e44f75bae, 6 at ea165d72cc6d" (or "no other commit"); with `at="on"`, groups
+    of platforms: "4 on AVX2-AuthenticAMD"."""
+    if at == "at":
+        return ", ".join(f"{len(n)} at {c[:12]}" for c, n in groups.items()) or "no other commit"
+    return ", ".join(f"{len(n)} on {p}" for p, n in sorted(groups.items()))
 
 
 def read_audits(results: Path) -> dict[str, dict[str, Any]]:

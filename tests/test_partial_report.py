@@ -206,7 +206,10 @@ def test_each_cells_commit_is_listed_and_a_method_on_two_commits_is_flagged(tmp_
     (resumed / "provenance.json").write_text(json.dumps(provenance))
     output = _report(results, tmp_path / "out")
     with (output.out / "tables" / "cells.csv").open() as handle:
-        commits = {row["folder"]: row["commit"] for row in csv.DictReader(handle)}
+        rows = list(csv.DictReader(handle))
+    commits = {row["folder"]: row["commit"] for row in rows}
+    # the platform each cell ran on (the synthetic sessions record none)
+    assert {row["platform"] for row in rows if row["status"] == "done"} == {"unknown"}
     assert commits[resumed.name] == "000000000000 + abababababab"
     assert {c for f, c in commits.items() if f != resumed.name} == {"000000000000"}
     text = (tmp_path / "out" / "report.md").read_text()

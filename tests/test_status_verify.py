@@ -11,7 +11,7 @@ from benchmark import provenance
 from benchmark.__main__ import main
 from benchmark.files import read_json
 from benchmark.store import RunFolder
-from benchmark.verify import by_commit, cell_commit
+from benchmark.verify import by_commit, cell_commit, cell_platform
 from tests.helpers import small_suite
 
 
@@ -103,6 +103,37 @@ def test_verify_draws_only_the_cells_of_this_checkouts_commit(finished, capsys, 
     assert audits["abc"]["ok"] and not audits["def"]["ok"] and audits["def"]["any_commit"]
 
 
+def test_verify_draws_only_the_cells_of_this_machines_numerics_platform(
+    finished, capsys, monkeypatch
+):
+    """A seeded run reproduces its rows only on CPUs with its kernels: a cell recorded on
+    another platform is counted, not drawn; with none of this platform's, nothing is verified."""
+    results = finished
+    here = provenance.numerics_platform()
+    first, second = _folders(results)
+    record = read_json(first / "provenance.json")
+    for session in record["sessions"]:
+        session["numerics"] = "AVX2-Elsewhere"
+    (first / "provenance.json").write_text(json.dumps(record))
+    capsys.readouterr()
+    assert main(["verify", str(results), "--sample", "2", "--steps", "200"]) == 0
+    out = capsys.readouterr().out
+    assert "1 finished cells ran on other numerics platforms" in out
+    assert "(1 on AVX2-Elsewhere): not drawn" in out
+    assert f"same     {second.name}" in out and first.name not in out
+    audit = read_json(results / "verify.json")["audits"]["abc"]
+    assert [c["folder"] for c in audit["cells"]] == [second.name]
+    assert (audit["platform"], audit["finished_cells"], audit["drawn_from"]) == (here, 2, 1)
+
+    monkeypatch.setattr(provenance, "numerics_platform", lambda: "AVX512-Other")
+    assert main(["verify", str(results), "--steps", "200"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        "none of its 2 finished cells ran on this machine's numerics platform AVX512-Other" in err
+    )
+    assert f"(1 on AVX2-Elsewhere, 1 on {here})" in err
+
+
 def test_cell_commit_reads_the_sessions_sha(tmp_path):
     def folder(name, *shas):
         path = tmp_path / name
@@ -114,6 +145,7 @@ def test_cell_commit_reads_the_sessions_sha(tmp_path):
     assert cell_commit(folder("one", "abc", "abc")) == "abc"
     assert cell_commit(folder("two", "abc", "def")) == "mixed"
     assert cell_commit(folder("none")) == "unknown"
+    assert cell_platform(tmp_path / "one") == "unknown"  # sessions without a platform
     (tmp_path / "bad").mkdir()
     (tmp_path / "bad" / "provenance.json").write_text("{not json")
     assert cell_commit(tmp_path / "bad") == "unknown"

@@ -35,6 +35,7 @@ CELL_COLUMNS = (
     "reason",
     "state",
     "commit",
+    "platform",
 )
 
 
@@ -58,6 +59,8 @@ class CellRow:
     """`finished`, `not started`, `interrupted at step S`, `failed: reason`, ..."""
     commit: str
     """The code its sessions ran (`cell_commits`), e.g. `db3e44f755ba`; empty if none ran."""
+    platform: str
+    """The numerics platforms its sessions ran on, e.g. `AVX2-AuthenticAMD`; empty if none ran."""
 
     def values(self) -> tuple[Value, ...]:
         """The row of tables/cells.csv (CELL_COLUMNS)."""
@@ -75,6 +78,7 @@ class CellRow:
             self.reason,
             self.state,
             self.commit,
+            self.platform,
         )
 
     def shown(self) -> tuple[str, ...]:
@@ -128,30 +132,51 @@ def cell_commits(sessions: Sequence[dict]) -> list[str]:
     return list(commits)
 
 
+def cell_platforms(sessions: Sequence[dict]) -> list[str]:
+    """The numerics platforms a run's sessions ran on, in order, each once (`unknown` where a
+    session recorded none)."""
+    return list(dict.fromkeys(str(s.get("numerics") or "unknown") for s in sessions))
+
+
+def _counts(values: Sequence[Sequence[str]]) -> dict[str, int]:
+    """How many cells name each value (a cell naming several counts once for each)."""
+    counts: dict[str, int] = {}
+    for cell_values in values:
+        for value in cell_values:
+            counts[value] = counts.get(value, 0) + 1
+    return counts
+
+
+def _shown_counts(counts: dict[str, int]) -> str:
+    return ", ".join(f"{v} ({n} cells)" for v, n in sorted(counts.items())) or "none ran"
+
+
 def _commits(context: ReportContext) -> Section:
     """Per method, the commits its cells ran, each method with more than one flagged: its
-    cells measured different code."""
-    per_method: dict[str, dict[str, int]] = {}
+    cells measured different code; and the numerics platforms they ran on."""
+    sessions: dict[str, list[Sequence[dict]]] = {}
     for cell in context.results.cells:
-        commits = cell_commits(cell.provenance.get("sessions", []))
-        counts = per_method.setdefault(cell.method, {})
-        for commit in commits:
-            counts[commit] = counts.get(commit, 0) + 1
-    mixed = sorted(m for m, counts in per_method.items() if len(counts) > 1)
+        sessions.setdefault(cell.method, []).append(cell.provenance.get("sessions", []))
+    commits = {m: _counts([cell_commits(s) for s in runs]) for m, runs in sessions.items()}
+    platforms = {m: _counts([cell_platforms(s) for s in runs]) for m, runs in sessions.items()}
+    mixed = sorted(m for m, counts in commits.items() if len(counts) > 1)
     rows = [
         (
             method,
-            ", ".join(f"{c} ({n} cells)" for c, n in sorted(counts.items())) or "none ran",
+            _shown_counts(counts),
             "mixed: its cells ran different code" if method in mixed else "one commit",
+            _shown_counts(platforms[method]),
         )
-        for method, counts in per_method.items()
+        for method, counts in commits.items()
     ]
     blocks: list[Block] = [
         Table(
-            ("method", "commits (cells)", ""),
+            ("method", "commits (cells)", "", "numerics platforms (cells)"),
             text_rows(rows),
             "The code each method's cells ran (from their provenance; a resumed cell counts "
-            "every commit its sessions ran)",
+            "every commit its sessions ran), and the CPU kernels they ran on: the same seeded "
+            "cell gives other last digits, and so another trajectory, on another platform; "
+            "`verify` reruns each cell on a machine of its own platform",
         )
     ]
     if mixed:
@@ -321,6 +346,7 @@ def _cells(context: ReportContext) -> Section:
             reason=c.reason,
             state=progress.state,
             commit=" + ".join(cell_commits(c.provenance.get("sessions", []))),
+            platform=" + ".join(cell_platforms(c.provenance.get("sessions", []))),
         )
         for c, progress in zip(context.results.cells, context.progress, strict=True)
     ]
