@@ -21,8 +21,9 @@ pytest.importorskip("ray", reason="the Ray launcher is an optional extra: pip in
 REPO = Path(__file__).resolve().parent.parent
 
 
-# Slow (a local Ray cluster's start and its workers' imports: 430 s of a 2,374 s loaded run, the largest
-# test of the default run, which must stay under 10 minutes); `tox -e slow` runs it.
+# Slow (a local Ray cluster's start and its workers' imports: 430 s of a 2,374 s run on a loaded
+# 2-core machine, the largest test of the default run, which must stay under 10 minutes); `tox -e
+# slow` runs it.
 @pytest.mark.slow
 def test_ray_launcher_matches_local(write_suite, tmp_path, monkeypatch, capsys):
     monkeypatch.delenv("RAY_ADDRESS", raising=False)
