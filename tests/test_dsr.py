@@ -7,6 +7,7 @@ The helpers (a tiny untrained skill model, the toy env) are in `tests/helpers.py
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -29,6 +30,8 @@ from tests.helpers import (
     make_hierarchical,
     train_on_toy,
 )
+
+REPO = Path(__file__).resolve().parent.parent
 
 
 def make_dsr(name: str = "dsr", **changes: Any) -> DSR:
@@ -230,6 +233,15 @@ def test_first_epoch_calibration_happens_once_and_then_stays_frozen():
     train_on_toy(recalibrating, 200)
     assert [r["scale"] for r in records] == pytest.approx([r["mean_error"] for r in records])
     assert records[1]["scale"] != pytest.approx(records[0]["scale"], rel=1e-3)
+
+
+def test_the_other_reading_is_the_ablation_suites_named_variant():
+    """The preset reads the error against the first epoch's (`docs/fidelity.md`, DSR's
+    sensitivity); the per-epoch reading stays runnable by name in the DSR ablation suite."""
+    runs = expand(load_suite(REPO / "suites" / "ablation_dsr.yaml"))
+    scale = {r.variant: r.algorithm_config["rnd_error_scale"] for r in runs}
+    assert scale["base"] == "first_epoch"
+    assert scale["rnd_epoch_mean"] == "epoch_mean" and scale["rnd_raw_error"] == "fixed"
 
 
 def test_resumed_dsr_run_with_the_new_defaults_gives_the_same_evaluation_rows(
