@@ -88,6 +88,48 @@ class ReferenceLine:
     env_steps: int | None
 
 
+def _panels(count: int, ncols: int, size: tuple[float, float]) -> tuple[Figure, np.ndarray]:
+    """A figure of `count` panels, `ncols` a row at most (each `size` inches), extras hidden."""
+    ncols = min(ncols, count)
+    nrows = math.ceil(count / ncols)
+    fig, axes = plt.subplots(
+        nrows,
+        ncols,
+        figsize=(size[0] * ncols, size[1] * nrows),
+        squeeze=False,
+        layout="constrained",
+    )
+    for ax in list(axes.flat)[count:]:
+        ax.set_visible(False)
+    return fig, axes
+
+
+def _curves(
+    ax: plt.Axes,
+    curves: Mapping[str, Curve],
+    colors: Mapping[str, Any],
+    lw: float,
+    handles: dict[str, Any],
+) -> None:
+    """Each curve's mean line and (where finite) its band, its first line kept in `handles`."""
+    for label, curve in curves.items():
+        (line,) = ax.plot(curve.steps, curve.mean, color=colors[label], lw=lw)
+        handles.setdefault(label, line)
+        if np.isfinite(curve.low).any():
+            ax.fill_between(curve.steps, curve.low, curve.high, color=colors[label], alpha=0.2)
+
+
+def _legend_below(fig: Figure, handles: Mapping[str, Any]) -> None:
+    fig.legend(
+        list(handles.values()),
+        list(handles),
+        loc="outside lower center",
+        ncols=min(4, len(handles)),
+        fontsize=9,
+        frameon=False,
+    )
+
+
 def sample_efficiency(
     curves: Mapping[str, Mapping[str, Curve]],
     references: Mapping[str, Sequence[ReferenceLine]],
@@ -104,20 +146,11 @@ def sample_efficiency(
     in env steps per worker (total / workers), the axis the reference's own curves use. `notes`
     (task → text): written in the panel's top left corner (its partial and missing methods)."""
     tasks = list(curves)
-    ncols = min(3, len(tasks))
-    nrows = math.ceil(len(tasks) / ncols)
     with sns.axes_style(STYLE):
-        fig, axes = plt.subplots(
-            nrows, ncols, figsize=(4.6 * ncols, 3.4 * nrows), squeeze=False, layout="constrained"
-        )
+        fig, axes = _panels(len(tasks), 3, (4.6, 3.4))
         handles: dict[str, Any] = {}
         for ax, task in zip(axes.flat, tasks, strict=False):
-            for method, curve in curves[task].items():
-                color = colors[method]
-                (line,) = ax.plot(curve.steps, curve.mean, color=color, lw=1.8)
-                handles.setdefault(method, line)
-                if np.isfinite(curve.low).any():
-                    ax.fill_between(curve.steps, curve.low, curve.high, color=color, alpha=0.2)
+            _curves(ax, curves[task], colors, 1.8, handles)
             for i, ref in enumerate(references.get(task, [])):
                 line = ax.axhline(
                     ref.value, color="0.25", ls=("--", ":", "-.")[i % 3], lw=1.2, zorder=1
@@ -140,16 +173,7 @@ def sample_efficiency(
                 top.set_xlabel(f"env steps per worker (÷ {n}, as the reference's)", fontsize=8)
                 # thousands on the tick labels: an offset text ("1e4") would sit on the title
                 top.xaxis.set_major_formatter(FuncFormatter(_steps_label))
-        for ax in list(axes.flat)[len(tasks) :]:
-            ax.set_visible(False)
-        fig.legend(
-            list(handles.values()),
-            list(handles),
-            loc="outside lower center",
-            ncols=min(4, len(handles)),
-            fontsize=9,
-            frameon=False,
-        )
+        _legend_below(fig, handles)
         fig.suptitle(title, fontsize=11)
     return save(fig, path)
 
@@ -455,21 +479,11 @@ def diagnostics_plot(
     their minimum to their maximum; a log axis where a panel's values are all positive and span
     at least 100x."""
     keys = list(curves)
-    ncols = min(4, len(keys))
-    nrows = math.ceil(len(keys) / ncols)
     with sns.axes_style(STYLE):
-        fig, axes = plt.subplots(
-            nrows, ncols, figsize=(3.6 * ncols, 2.6 * nrows), squeeze=False, layout="constrained"
-        )
+        fig, axes = _panels(len(keys), 4, (3.6, 2.6))
         handles: dict[str, Any] = {}
         for ax, key in zip(axes.flat, keys, strict=False):
-            for task, curve in curves[key].items():
-                (line,) = ax.plot(curve.steps, curve.mean, color=colors[task], lw=1.4)
-                handles.setdefault(task, line)
-                if curve.runs > 1:
-                    ax.fill_between(
-                        curve.steps, curve.low, curve.high, color=colors[task], alpha=0.2
-                    )
+            _curves(ax, curves[key], colors, 1.4, handles)
             low = min(float(c.low.min()) for c in curves[key].values())
             high = max(float(c.high.max()) for c in curves[key].values())
             if low > 0 and high >= 100 * low:
@@ -477,15 +491,6 @@ def diagnostics_plot(
             ax.set_title(key, fontsize=9)
             ax.tick_params(labelsize=8)
             ax.xaxis.set_major_formatter(FuncFormatter(_steps_label))
-        for ax in list(axes.flat)[len(keys) :]:
-            ax.set_visible(False)
-        fig.legend(
-            list(handles.values()),
-            list(handles),
-            loc="outside lower center",
-            ncols=min(4, len(handles)),
-            fontsize=9,
-            frameon=False,
-        )
+        _legend_below(fig, handles)
         fig.suptitle(f"{method}: training diagnostics against env steps", fontsize=11)
     return save(fig, path)
