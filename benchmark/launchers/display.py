@@ -234,12 +234,13 @@ class Display:
         return [cell for name, cell in self.work.items() if name not in self._started_at]
 
     def _limit_text(self) -> str:
-        """'1.2 h left, 3 of 7 queued cells fit'."""
+        """'1.2 h left, 3 of 7 queued cells short enough to start' (each alone: how many of
+        them the rest of the limit holds together is the scheduler's to find out)."""
         assert self.time_limit is not None
         queued = self._queued()
         fit = sum(1 for cell in queued if self.time_limit.fits(cell.seconds, self.slowdown()))
         left = format_duration(max(self.time_limit.left(), 0.0))
-        return f"{left} left, {fit} of {len(queued)} queued cells fit"
+        return f"{left} left, {fit} of {len(queued)} queued cells short enough to start"
 
     def shown_seconds_left(self) -> float | None:
         """`seconds_left` smoothed over wall time (`smoothed_end`), for the progress line."""
