@@ -269,12 +269,12 @@ def verify(
     if not done:
         raise StatusError(
             f"{results}: none of its {len(finished)} finished cells ran on this machine's "
-            f"numerics platform {platform} ({_counted(elsewhere, 'on')}); a seeded run "
+            f"numerics platform {platform} ({_counted_on(elsewhere)}); a seeded run "
             "reproduces its rows only there: verify them on a machine of that platform"
         )
     if elsewhere:
         report(f"{len(finished) - len(done)} finished cells ran on other numerics platforms")
-        report(f"    ({_counted(elsewhere, 'on')}): not drawn; a machine of theirs verifies them")
+        report(f"    ({_counted_on(elsewhere)}): not drawn; a machine of theirs verifies them")
     current = {"git": provenance.git_state(), "packages": provenance.package_versions()}
     commit = str((current["git"] or {}).get("sha") or "unknown")
     groups = by_commit(results, done)
@@ -377,12 +377,14 @@ def _verify_other(
     )
 
 
-def _counted(groups: Mapping[str, Sequence[str]], at: str = "at") -> str:
-    """ "4 at db3e44f75bae, 6 at ea165d72cc6d" (or "no other commit"); with `at="on"`, groups
-    of platforms: "4 on AVX2-AuthenticAMD"."""
-    if at == "at":
-        return ", ".join(f"{len(n)} at {c[:12]}" for c, n in groups.items()) or "no other commit"
-    return ", ".join(f"{len(n)} on {p}" for p, n in sorted(groups.items()))
+def _counted(groups: Mapping[str, Sequence[str]]) -> str:
+    """ "4 at db3e44f75bae, 6 at ea165d72cc6d" (or "no other commit")."""
+    return ", ".join(f"{len(n)} at {c[:12]}" for c, n in groups.items()) or "no other commit"
+
+
+def _counted_on(platforms: Mapping[str, Sequence[str]]) -> str:
+    """ "2 on AVX2-AuthenticAMD, 1 on AVX512-AuthenticAMD" (by platform name)."""
+    return ", ".join(f"{len(n)} on {p}" for p, n in sorted(platforms.items()))
 
 
 def read_audits(results: Path) -> dict[str, dict[str, Any]]:
