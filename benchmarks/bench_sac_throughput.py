@@ -44,6 +44,7 @@ import gymnasium as gym
 import pytest
 import torch
 
+from algorithms.common.gemm import Gemm
 from algorithms.common.replay import Batch
 from algorithms.common.sac_core import SACCore
 from algorithms.sac import SAC, SACConfig
@@ -203,10 +204,11 @@ def test_sac_update_vs_matmul_floor(benchmark: Any) -> None:
 
     torch.manual_seed(0)
     a, w = torch.randn(BATCH, WIDTH), torch.randn(WIDTH, WIDTH)
+    out, gemm = torch.empty(BATCH, WIDTH), Gemm()  # the library the update's products use
 
     def floor() -> None:
         for _ in range(MATMULS_PER_UPDATE):
-            torch.mm(a, w)
+            gemm.matmul(a, w, out)
 
     env = gym.make("Pendulum-v1")
     obs_space, action_space = env.observation_space, env.action_space

@@ -25,6 +25,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from algorithms.common.gemm import Gemm
 from algorithms.common.replay import Batch
 from algorithms.common.sac_core import SACCore
 
@@ -42,10 +43,11 @@ def main() -> int:
     torch.set_num_threads(1)
     torch.manual_seed(0)
     a, w = torch.randn(BATCH, WIDTH), torch.randn(WIDTH, WIDTH)
+    out, gemm = torch.empty(BATCH, WIDTH), Gemm()  # the library the update's products use
 
     def floor() -> None:
         for _ in range(16):
-            torch.mm(a, w)
+            gemm.matmul(a, w, out)
 
     core = SACCore(3, np.array([-2.0]), np.array([2.0]), hidden_sizes=(WIDTH, WIDTH))
     batch = Batch(

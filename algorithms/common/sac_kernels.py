@@ -41,6 +41,7 @@ from typing import Any
 
 import torch
 
+from algorithms.common.gemm import Gemm
 from algorithms.common.networks import (
     EnsembleLinear,
     QEnsemble,
@@ -154,13 +155,6 @@ def _activation_slope(module: torch.nn.Module) -> float | None:
     return None
 
 
-def _activate(h: torch.Tensor, slope: float) -> None:
-    if slope == 0.0:
-        torch.relu_(h)
-    else:
-        torch.nn.functional.leaky_relu_(h, slope)
-
-
 def _activation_backward(grad: torch.Tensor, result: torch.Tensor, slope: float) -> None:
     """grad ← grad · activation'(pre-activation), from the activation's output (in place)."""
     if slope == 0.0:
@@ -204,8 +198,9 @@ class _EnsembleKernels:
     that tag.
     """
 
-    def __init__(self, critic: QEnsemble, slope: float) -> None:
+    def __init__(self, critic: QEnsemble, slope: float, gemm: Gemm) -> None:
         self.critic = critic
+        self.gemm = gemm
         self.layers: list[EnsembleLinear] = [
             layer for layer in critic.layers if isinstance(layer, EnsembleLinear)
         ]
@@ -227,8 +222,7 @@ class _EnsembleKernels:
         x = torch.cat((obs, action), dim=-1, out=saved[0])
         h = x.expand(self.n_members, batch, width)
         for layer, out in zip(self.layers[:-1], saved[1:], strict=True):
-            h = torch.baddbmm(layer.bias, h, layer.weight, out=out)
-            _activate(h, self.slope)
+            h = self.gemm.linear(h, layer.weight, layer.bias, self.slope, out)
         self.generation[tag] = self.generation.get(tag, 0) + 1
         last = self.layers[-1]
         if last.out_dim != 1:
@@ -261,7 +255,7 @@ class _EnsembleKernels:
         if layer.out_dim == 1:  # an outer product: what `addmv`'s backward computes
             out = torch.mul(grad, weight_t, out=buffers[k - 1])
         else:
-            out = torch.bmm(grad, weight_t, out=buffers[k - 1])
+            out = self.gemm.matmul(grad, weight_t, buffers[k - 1])
         _activation_backward(out, inputs[k], self.slope)
         return out
 
@@ -277,7 +271,7 @@ class _EnsembleKernels:
                 for e in range(self.n_members):
                     torch.mv(inputs[k][e].t(), grad[e, :, 0], out=weight_grad[e, :, 0])
             else:
-                torch.bmm(inputs[k].transpose(1, 2), grad, out=weight_grad)
+                self.gemm.matmul(inputs[k].transpose(1, 2), grad, weight_grad)
             torch.sum(grad, 1, keepdim=True, out=bias_grad)
             if k > 0:
                 grad = self._backprop_hidden(inputs, grad, k, buffers)
@@ -315,8 +309,9 @@ class _ActorKernels:
     Σ grad·output with respect to every weight and bias into their `.grad` (overwriting them).
     The same ops as `nn.Linear` under autograd (`addmm` forward, `mm` backward)."""
 
-    def __init__(self, actor: SquashedGaussianActor, slope: float) -> None:
+    def __init__(self, actor: SquashedGaussianActor, slope: float, gemm: Gemm) -> None:
         self.actor = actor
+        self.gemm = gemm
         self.layers: list[torch.nn.Linear] = [
             m for m in [*actor.trunk, actor.head] if isinstance(m, torch.nn.Linear)
         ]
@@ -335,8 +330,7 @@ class _ActorKernels:
         saved[0] = obs
         h = obs
         for layer, out in zip(self.layers[:-1], saved[1:], strict=True):
-            h = torch.addmm(layer.bias, h, layer.weight.t(), out=out)
-            _activate(h, self.slope)
+            h = self.gemm.linear(h, layer.weight.t(), layer.bias, self.slope, out)
         self.generation[tag] = self.generation.get(tag, 0) + 1
         head = self.layers[-1]
         return torch.addmm(head.bias, h, head.weight.t())
@@ -352,10 +346,10 @@ class _ActorKernels:
         for k in range(len(self.layers) - 1, -1, -1):
             layer = self.layers[k]
             weight_grad, bias_grad = _grad_buffers(layer.weight, layer.bias)
-            torch.mm(grad.t(), inputs[k], out=weight_grad)
+            self.gemm.matmul(grad.t(), inputs[k], weight_grad)
             torch.sum(grad, 0, out=bias_grad)
             if k > 0:
-                grad = torch.mm(grad, layer.weight, out=buffers[k - 1])
+                grad = self.gemm.matmul(grad, layer.weight, buffers[k - 1])
                 _activation_backward(grad, inputs[k], self.slope)
 
 
@@ -431,8 +425,10 @@ class SACKernels:
     everything the plain way (the reference the kernels are tested against).
     """
 
-    def __init__(self, enabled: bool = True) -> None:
+    def __init__(self, enabled: bool = True, gemm: Gemm | None = None) -> None:
         self.enabled = enabled
+        self.gemm = Gemm() if gemm is None else gemm
+        """Which library computes the kernels' matrix products (`algorithms.common.gemm`)."""
         # Built on first use, keyed by the object (so a replaced one is held until this goes).
         self._critics: dict[torch.nn.Module, _EnsembleKernels | None] = {}
         self._actors: dict[torch.nn.Module, _ActorKernels | None] = {}
@@ -444,7 +440,7 @@ class SACKernels:
             slope = _ensemble_slope(critic)
             kernels = None
             if self.enabled and slope is not None and isinstance(critic, QEnsemble):
-                kernels = _EnsembleKernels(critic, slope)
+                kernels = _EnsembleKernels(critic, slope, self.gemm)
             self._critics[critic] = kernels
         return self._critics[critic]
 
@@ -454,7 +450,7 @@ class SACKernels:
             slope = _actor_slope(actor)
             kernels = None
             if self.enabled and slope is not None and isinstance(actor, SquashedGaussianActor):
-                kernels = _ActorKernels(actor, slope)
+                kernels = _ActorKernels(actor, slope, self.gemm)
             self._actors[actor] = kernels
         return self._actors[actor]
 
