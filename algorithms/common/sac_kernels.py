@@ -8,7 +8,7 @@ float32 rounding: on the AVX2 EPYC of 2026-12-24 the actor's weights differ in t
 after one update, before the head's change as after it).
 
 Speed on CPU (one update is 16 matmuls of 256×256×256; the target is at most 2× their time,
-measured in one process by `benchmarks/bench_sac_throughput.py`):
+through the same library, measured in one process by `benchmarks/bench_sac_throughput.py`):
 - the critics (a `QEnsemble`, both members in one batched matmul per layer) run through
   `_EnsembleKernels` and the actor's trunk and head through `_ActorKernels`: their forward and
   backward written out with the same ops that autograd runs (`baddbmm`/`addmm`, the activation in
@@ -22,8 +22,11 @@ measured in one process by `benchmarks/bench_sac_throughput.py`):
   allocator's: each fresh `[2, 256, 256]` tensor came from memory returned to the system, so the op
   that first wrote it paid its page faults (~170 per update before, none now); measured side by side
   on a busy machine, update / floor went from ~2.3 to ~1.95-2.05 (the actor kernels ~0.05 of it).
-  Where a network is not one these cover (SPiRL's actor, a custom critic), or the critics' weight
-  gradients are wanted, it runs through its module and autograd;
+  Their products and the bias and activation fused with them go through `Gemm`
+  (`algorithms.common.gemm`): oneDNN for the large ones where torch's kernels are AVX-512 (on an
+  AMD EPYC there MKL runs them at about half oneDNN's speed), MKL's `baddbmm`/`addmm`/`bmm`/`mm`
+  otherwise. Where a network is not one these cover (SPiRL's actor, a custom critic), or the
+  critics' weight gradients are wanted, it runs through its module and autograd;
 - the actor loss backpropagates through the critics without their weight gradients (`frozen`);
 - Adam is the fused kernel (one pass per tensor), called directly (`_AdamStep`: torch.optim's
   per-step bookkeeping cost about as much as the kernel).
