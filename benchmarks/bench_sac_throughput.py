@@ -5,8 +5,9 @@ Run with `pytest benchmarks/bench_sac_throughput.py --benchmark-only -q` (about 
 
 Update vs matmul floor (the target): one `SACCore.update` on Pendulum-v1's spaces (batch 256,
 256-256 networks) against the time of its own 16 matmuls of 256×256×256 through the library the
-update sends them to (`algorithms/common/gemm.py`; see `algorithms/common/sac_kernels.py`), and against SB3's `train(gradient_steps=1)` with the same
-settings, all in this process on one torch thread. The rounds interleave floor and ours, then SB3
+update sends them to (`algorithms/common/gemm.py`; see `algorithms/common/sac_kernels.py`), and
+against SB3's `train(gradient_steps=1)` with the same settings, all in this process on one torch
+thread. The rounds interleave floor and ours, then SB3
 and ours, so that a change of machine load affects both sides alike; the ratios are of medians.
 Target: update time / floor ≤ `FLOOR_TARGET`. The SB3 ratio (SB3's time / ours, from rounds of
 SB3 interleaved with rounds of ours, after those of the floor) is reported beside it.
