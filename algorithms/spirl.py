@@ -269,7 +269,7 @@ class SPiRLCore(SACCore):
     def compute_target(self, batch: Batch) -> torch.Tensor:
         """y = R + γ·(1 − terminated)·(min Q̄(s', z') − α·KL(π(·|s') ‖ p(·|s'))), z' ~ π(·|s')."""
         next_z, mean, log_std = self.actor.sample_with_distribution(batch.next_obs, self.generator)
-        next_q = self.critic_target(batch.next_obs, next_z).amin(0)
+        next_q = self.kernels.q(self.critic_target, batch.next_obs, next_z).amin(0)
         value = next_q - self.alpha * self.kl_to_prior(batch.next_obs, mean, log_std)
         return batch.reward + self.gamma * (1.0 - batch.terminated) * value
 
@@ -278,7 +278,7 @@ class SPiRLCore(SACCore):
         core's α loss uses in place of log π)."""
         z, mean, log_std = self.actor.sample_with_distribution(obs, self.generator)
         kl = self.kl_to_prior(obs, mean, log_std)
-        q = self.critic(obs, z).amin(0)
+        q = self.kernels.q_of_action(self.critic, obs, z).amin(0)
         return (self.alpha * kl - q).mean(), kl
 
     def update(self, batch: Batch, diagnostics: bool = False) -> dict[str, torch.Tensor] | None:

@@ -16,6 +16,7 @@ import torch
 from torch import nn
 
 from algorithms.common.networks import mlp
+from algorithms.common.sac_kernels import SACKernels
 from algorithms.registry import get_algorithm
 from algorithms.skills.config import resolve_skill_config
 from algorithms.skills.model import SkillModel
@@ -32,7 +33,15 @@ from benchmark.context import RunContext
 from benchmark.evaluation import evaluate
 from benchmark.spec import validate_suite
 from benchmark.store import RunFolder
-from tests.helpers import ACT_DIM, OBS_DIM, ToyEnv, eval_table, run_folders
+from tests.helpers import (
+    ACT_DIM,
+    OBS_DIM,
+    ToyEnv,
+    assert_sac_close,
+    eval_table,
+    random_sac_batch,
+    run_folders,
+)
 
 TINY_SKILLS: dict[str, Any] = dict(TINY_SKILL_MODELS["spirl"])  # the check's own tiny model
 TINY_SPIRL: dict[str, Any] = {
@@ -414,6 +423,26 @@ def test_critics_are_spirls_leaky_relu_xavier_mlps():
     relu = make_spirl(critic_activation="relu", critic_init="uniform").core.critic
     assert isinstance(relu.activation, nn.ReLU)
     assert all(torch.count_nonzero(_bias(layer)) > 0 for layer in relu.layers)
+
+
+def test_the_high_level_update_through_the_kernels_matches_the_modules():
+    """The target's and the policy loss's critic passes go through `SACKernels` (oneDNN on
+    AVX-512 for critics of 64+ units); the states agree with autograd through the modules."""
+    fast, plain = (make_spirl(critic_hidden_sizes=[64, 96], batch_size=64) for _ in range(2))
+    assert fast.core.kernels.for_critic(fast.core.critic) is not None
+    plain.core.kernels = SACKernels(enabled=False)
+    gen = torch.Generator().manual_seed(3)
+    n_z = fast.core.skills.latent_dim
+    for step in range(3):
+        batch = random_sac_batch(gen, 64, OBS_DIM, n_z)
+        info, expected = fast.core.update(batch, True), plain.core.update(batch, True)
+        assert info is not None and expected is not None
+        for key, value in expected.items():
+            assert_sac_close(info[key], value, f"update {step}: {key}")
+    for key in ("actor", "critic", "critic_target"):
+        a, b = fast.core.state_dict()[key], plain.core.state_dict()[key]
+        for name in b:
+            assert_sac_close(a[name], b[name], f"{key}.{name}")
 
 
 def _bias(layer: nn.Module) -> torch.Tensor:
