@@ -150,7 +150,23 @@ def _sbx_or_none() -> _SBX | None:
         return None
 
 
-@pytest.mark.usefixtures("one_torch_thread")
+@pytest.fixture
+def one_core() -> Any:
+    """This process on one CPU core while the test runs: XLA's CPU client runs work on threads of
+    its own despite its one-thread flags (sbx used ~1.6 cores of an idle 2-core machine), so
+    "one core each" holds only by affinity (Linux; elsewhere the test runs unpinned)."""
+    if not hasattr(os, "sched_setaffinity"):
+        yield
+        return
+    cores = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {min(cores)})
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, cores)
+
+
+@pytest.mark.usefixtures("one_torch_thread", "one_core")
 def test_sac_throughput_vs_peers(benchmark: Any) -> None:
     ours, sb3, sbx = _Ours(), _SB3(), _sbx_or_none()
     times: dict[str, list[float]] = {"ours": [], "sb3": [], "sbx": []}
@@ -181,7 +197,7 @@ def test_sac_throughput_vs_peers(benchmark: Any) -> None:
     )
     rates = ", ".join(f"{key} {value:.1f}" for key, value in sps.items())
     shown = ", ".join(f"{key} {value:.2f}" for key, value in ratios.items())
-    print(f"\nSAC throughput on Pendulum-v1, 1 thread each, env steps/s: {rates}; {shown}")
+    print(f"\nSAC throughput on Pendulum-v1, one core each, env steps/s: {rates}; {shown}")
     # Each did exactly one gradient step per measured env step.
     assert ours.algo.core.num_updates == ROUNDS * MEASURED
     assert sb3.model._n_updates == ROUNDS * MEASURED
