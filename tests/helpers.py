@@ -4,6 +4,7 @@ tiny configuration on that env."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from collections.abc import Mapping
 from pathlib import Path
@@ -244,3 +245,13 @@ def assert_sac_close(actual: torch.Tensor, expected: torch.Tensor, what: str) ->
     torch.testing.assert_close(
         actual, expected, rtol=SAC_RTOL, atol=SAC_ATOL, msg=lambda m: f"{what}: {m}"
     )
+
+
+def load_script(name: str) -> Any:
+    """The module of `scripts/<name>.py` (the scripts are not a package), loaded from its file."""
+    path = Path(__file__).resolve().parents[1] / "scripts" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

@@ -2,23 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
+from tests.helpers import load_script
 from tests.synthetic_results import SyntheticSuite, SyntheticTask, write_synthetic_results
-
-_PATH = Path(__file__).resolve().parents[1] / "scripts" / "comparison_table.py"
-
-
-def _load_script() -> Any:
-    spec = importlib.util.spec_from_file_location("comparison_table", _PATH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _curve(method: str, task: str, seed: int, steps: np.ndarray) -> np.ndarray:
@@ -37,7 +26,7 @@ def test_the_table_holds_each_finished_cells_last_k_mean_and_its_step_0(tmp_path
         statuses={("ppo", "synthetic/b", 1): "unfinished", ("sac", "synthetic/a", 1): "failed"},
     )
     results = write_synthetic_results(tmp_path / "results", suite)
-    table, finished = _load_script().markdown_table(results, last_k=3)
+    table, finished = load_script("comparison_table").markdown_table(results, last_k=3)
     lines = table.splitlines()
     assert lines[0] == "| method | a | b |"
     # seed 0: evaluations 0..4, last 3 mean 3, step 0 is 0 (not shown); seed 1: 1..5, mean 4 (1)

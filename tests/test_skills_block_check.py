@@ -2,22 +2,10 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-from typing import Any
-
 import numpy as np
 import torch
 
-_PATH = Path(__file__).resolve().parents[1] / "scripts" / "skills_block_check.py"
-
-
-def _load_script() -> Any:
-    spec = importlib.util.spec_from_file_location("skills_block_check", _PATH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from tests.helpers import load_script
 
 
 class _SkillIndexModel:
@@ -44,7 +32,7 @@ class _RecordingEnv:
 
 
 def test_replay_starts_each_skill_at_its_window_and_holds_the_last() -> None:
-    script = _load_script()
+    script = load_script("skills_block_check")
     # A 37-step demonstration: windows start at 0, 10, 20 and 27 (the final 10 steps).
     starts = [0, 10, 20, 27]
     z = torch.arange(4, dtype=torch.float32)[:, None]
