@@ -25,6 +25,7 @@ class SlowLaterConfig(AlgorithmConfig):
     slow_after: int = 1500
     """Env step after which every step also sleeps (past the cost probe's 1,000 steps)."""
     sleep_s: float = 0.004
+    """Seconds of CPU each slow step spends (busy-waiting)."""
 
 
 if "test_slow_later" not in ALGORITHMS:
@@ -38,7 +39,11 @@ if "test_slow_later" not in ALGORITHMS:
 
         def on_step(self, ctx: TrainContext) -> None:
             if ctx.steps > self.config.slow_after:
-                time.sleep(self.config.sleep_s)
+                # Busy, not asleep: the cost probes count CPU time, which a sleep does not use
+                # (asleep, the cell's probe predicted ~12 s for ~400 s on an idle fast machine).
+                end = time.perf_counter() + self.config.sleep_s
+                while time.perf_counter() < end:
+                    pass
 
 
 @pytest.mark.parametrize(
@@ -99,7 +104,7 @@ def test_limit_holds_and_the_summary_says_how_to_resume(write_suite, tmp_path, c
 
 
 def _a_cell_that_cannot_fit(write_suite, tmp_path):
-    """`run` arguments of a one-cell suite of ~400 s of sleep alone, and its results folder."""
+    """`run` arguments of a one-cell suite of ~400 s of busy-waiting, and its results folder."""
     slow = {"slow_after": 0, "sleep_s": 0.002}
     suite = small_suite(algorithms={"test_slow_later": slow}, budget=200_000)
     suite["eval"] = {"interval": 100_000, "episodes": 1}
