@@ -11,23 +11,27 @@ the cell has not finished (no done.json). Algorithms, tasks and seeds in the sui
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from benchmark.store import RunFolder, read_eval_rows
 
 
-def finished_cells(results: Path, last_k: int) -> dict[tuple[str, str, int], tuple[float, float]]:
+def finished_cells(
+    results: Path, suite: dict[str, Any], last_k: int
+) -> dict[tuple[str, str, int], tuple[float, float]]:
     """(algorithm, task, seed) → (mean of the last `last_k` evaluation returns, step-0 return),
-    for every cell of suite.json whose folder holds done.json."""
-    suite = json.loads((results / "suite.json").read_text())
+    for every cell of `suite` (its suite.json) whose folder holds done.json."""
     cells = {}
     for cell in suite["cells"]:
-        folder = results / Path(cell["folder"]).name
-        if not (folder / "done.json").exists():
+        folder = RunFolder(results / Path(cell["folder"]).name)
+        if not folder.is_done():
             continue
-        with (folder / "evals.csv").open() as f:
-            returns = [float(row["return"]) for row in csv.DictReader(f)]
+        returns = [row["return"] for row in read_eval_rows(folder.evals)]
         tail = returns[-last_k:]
         cells[(cell["algorithm"], cell["task"], cell["seed"])] = (sum(tail) / len(tail), returns[0])
     return cells
@@ -40,7 +44,7 @@ def markdown_table(results: Path, last_k: int) -> tuple[str, int]:
     algorithms = list(dict.fromkeys(c["algorithm"] for c in order))
     tasks = list(dict.fromkeys(c["task"] for c in order))
     seeds = sorted({c["seed"] for c in order})
-    cells = finished_cells(results, last_k)
+    cells = finished_cells(results, suite, last_k)
     lines = [
         "| method | " + " | ".join(t.split("/")[-1] for t in tasks) + " |",
         "|---|" + "---|" * len(tasks),

@@ -23,7 +23,7 @@ from tests.helpers import RandomActingAlgorithm, episode_table, eval_table, smal
 
 class SlowLaterConfig(AlgorithmConfig):
     slow_after: int = 1500
-    """Env step after which every step also sleeps (past the cost probe's 1,000 steps)."""
+    """Env step after which every step also busy-waits (past the cost probe's 1,000 steps)."""
     sleep_s: float = 0.004
     """Seconds of CPU each slow step spends (busy-waiting)."""
 

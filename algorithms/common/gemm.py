@@ -53,11 +53,7 @@ class Gemm:
         """out ← a @ b (`mm`, or `bmm` for 3-D operands); returns `out`."""
         if not self._onednn(a, b):
             return torch.bmm(a, b, out=out) if a.dim() == 3 else torch.mm(a, b, out=out)
-        if a.dim() == 2:
-            return out.copy_(_onednn_linear(a, b, None, None))
-        for e in range(a.shape[0]):
-            out[e].copy_(_onednn_linear(a[e], b[e], None, None))
-        return out
+        return _onednn_into(a, b, None, None, out)
 
     def linear(
         self,
@@ -79,11 +75,24 @@ class Gemm:
             elif slope is not None:
                 torch.nn.functional.leaky_relu_(out, slope)
             return out
-        if a.dim() == 2:
-            return out.copy_(_onednn_linear(a, b, bias, slope))
-        for e in range(a.shape[0]):
-            out[e].copy_(_onednn_linear(a[e], b[e], bias[e, 0], slope))
-        return out
+        return _onednn_into(a, b, bias, slope, out)
+
+
+def _onednn_into(
+    a: torch.Tensor,
+    b: torch.Tensor,
+    bias: torch.Tensor | None,
+    slope: float | None,
+    out: torch.Tensor,
+) -> torch.Tensor:
+    """out ← act(a @ b + bias) through oneDNN, one call per member of a 3-D batch (its op has no
+    `out=`, so each result is copied in); `bias` `[out]`, or `[E, 1, out]` for batches."""
+    if a.dim() == 2:
+        return out.copy_(_onednn_linear(a, b, bias, slope))
+    for e in range(a.shape[0]):
+        member_bias = None if bias is None else bias[e, 0]
+        out[e].copy_(_onednn_linear(a[e], b[e], member_bias, slope))
+    return out
 
 
 def _onednn_linear(
