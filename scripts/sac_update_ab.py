@@ -5,10 +5,12 @@
 Two worker processes, one importing this checkout's `algorithms` and one that of REV (extracted
 with `git archive` into a temporary folder), each build the same `SACCore` (Pendulum's spaces,
 batch 256, 256-256 networks, one torch thread, denormals flushed as every run trains) and take
-turns timing `--calls` updates, so that a change of machine load affects both alike. Prints the
-median ms per update of each and the median of the per-round ratios (here / REV: below 1, this
-checkout is faster). A measurement for a change's commit message and `docs/performance.md`,
-not a target: `benchmarks/bench_sac_throughput.py` holds those.
+turns timing `--calls` updates in CPU time (`time.process_time`: the time other processes take
+the core from a worker does not count, so a busy machine gives usable ratios), so that a change of
+machine load affects both alike. Prints the median CPU ms per update of each and the median of
+the per-round ratios (here / REV: below 1, this checkout is faster). A measurement for a
+change's commit message and `docs/performance.md`, not a target:
+`benchmarks/bench_sac_throughput.py` holds those.
 """
 
 from __future__ import annotations
@@ -55,10 +57,10 @@ def worker(root: str) -> None:
     print("ready", flush=True)
     for line in sys.stdin:
         calls = int(line)
-        start = time.perf_counter()
+        start = time.process_time()
         for i in range(calls):
             core.update(batches[i % len(batches)])
-        print((time.perf_counter() - start) / calls * 1e3, flush=True)
+        print((time.process_time() - start) / calls * 1e3, flush=True)
 
 
 def extract(rev: str, into: Path) -> None:
@@ -108,7 +110,8 @@ def main() -> int:
             proc.stdin.close()
             proc.wait()
     for name, values in times.items():
-        print(f"{name}: {statistics.median(values):.2f} ms per update (median of {args.rounds})")
+        median = statistics.median(values)
+        print(f"{name}: {median:.2f} CPU ms per update (median of {args.rounds})")
     ratios = [h / r for h, r in zip(times["here"], times[args.rev], strict=True)]
     print(f"here / {args.rev}: {statistics.median(ratios):.3f} (median of the per-round ratios)")
     return 0
