@@ -294,6 +294,43 @@ def test_probe_cache_is_keyed_by_host(monkeypatch, tmp_path):
     assert probe_cache.algorithm_key(cells[0], shape) != key
 
 
+def test_probe_cache_is_keyed_by_the_code_it_timed(monkeypatch, tmp_path):
+    from benchmark.cost import code_version, probe_cache
+
+    cells = expand(load_suite_dict(small_suite(), tmp_path))
+    shape = probe_cache.env_shape(cells[0].task)
+    key = probe_cache.algorithm_key(cells[0], shape)
+    env_key = probe_cache.env_rate_key(cells[0].task)
+    assert set(key["code"]["sources"]) == {"algorithms", "benchmark.tasks"}
+
+    def edited(package: str) -> str:
+        return "edited" if package == "algorithms" else "same"
+
+    monkeypatch.setattr(code_version, "package_sources_hash", edited)
+    assert probe_cache.algorithm_key(cells[0], shape) != key, "an algorithm edit re-probes it"
+    assert probe_cache.env_rate_key(cells[0].task) != env_key  # ("same" is another hash too)
+    monkeypatch.setattr(code_version, "library_versions", lambda: {"torch": "0.0"})
+    assert probe_cache.algorithm_key(cells[0], shape)["code"]["libraries"] == {"torch": "0.0"}
+
+
+def test_a_packages_sources_hash_changes_with_any_file_of_it(tmp_path, monkeypatch):
+    from benchmark.cost.code_version import package_sources_hash
+
+    package = tmp_path / "probed_pkg"
+    (package / "sub").mkdir(parents=True)
+    (package / "__init__.py").write_text("")
+    (package / "sub" / "step.py").write_text("RATE = 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    before = package_sources_hash("probed_pkg")
+    package_sources_hash.cache_clear()
+    assert package_sources_hash("probed_pkg") == before, "the same files give the same hash"
+    (package / "sub" / "step.py").write_text("RATE = 2\n")
+    package_sources_hash.cache_clear()
+    assert package_sources_hash("probed_pkg") != before
+    assert package_sources_hash("no_such_package_here") == "unknown"
+    package_sources_hash.cache_clear()
+
+
 def load_suite_dict(content: dict[str, Any], folder: Path) -> Any:
     import yaml
 

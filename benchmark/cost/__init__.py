@@ -26,8 +26,9 @@ as `algorithms.skills.training` counts them) at the rate of a few iterations of 
 on synthetic data, plus its per-epoch validation.
 
 Probe results are cached in the artifact store (`<store>/cost/<hash>/rates.json`, keyed by
-what was probed, the probe's settings, this host's name and the torch thread count), so a
-second estimate is instant; nothing is written anywhere else.
+what was probed, the probe's settings, this host's name, the torch thread count and the code
+that ran: `code_version`'s hash of the packages' sources and the libraries' versions), so a
+second estimate is instant and an edit of the code re-probes; nothing is written anywhere else.
 
 Wall time for N workers: the builds first (each dataset with the skill models trained on it is
 one chain; chains greedily over the workers), then the cells in suite order, each on the worker
@@ -41,6 +42,7 @@ measures.
 The modules, lowest first (each imports only those above it):
 - `rates`: what the probes measure and a cell's rates (`TrainingRates`);
 - `probes`: the timed probes themselves;
+- `code_version`: what code a probe timed (part of its cache key);
 - `probe_cache`: the probes' cache keys, the cached results, running the missing probes;
 - `finished`: finished runs as the cost of their cells;
 - `builds`: the artifact builds a suite needs and their cost;

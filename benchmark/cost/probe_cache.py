@@ -14,6 +14,12 @@ from pathlib import Path
 from typing import Any
 
 from benchmark.artifacts.store import MANIFEST, ArtifactStore
+from benchmark.cost.code_version import (
+    LIBRARIES,
+    TASKS_PACKAGE,
+    code_version,
+    top_level_package,
+)
 from benchmark.cost.probes import (
     DATASET_PROBE_EPISODES,
     ENV_ALONE_STEPS,
@@ -50,11 +56,14 @@ def algorithm_key(resolved: ResolvedRun, env_shape: Mapping[str, Any]) -> dict[s
 
     Returns:
         The key: algorithm, its config, device, the task's spaces and horizon, the probe's
-        settings, the host.
+        settings, the host, the code (the algorithm's package and the task's).
     """
     from algorithms.registry import get_algorithm
 
-    hint = get_algorithm(resolved.algorithm).cost_hint
+    entry = get_algorithm(resolved.algorithm)
+    hint = entry.cost_hint
+    target = entry.target
+    module = target.partition(":")[0] if isinstance(target, str) else target.__module__
     return {
         "kind": "algorithm-cost",
         "version": PROBE_VERSION,
@@ -65,7 +74,23 @@ def algorithm_key(resolved: ResolvedRun, env_shape: Mapping[str, Any]) -> dict[s
         "probe": {"overrides": dict(hint.probe_overrides), "steps": hint.probe_steps},
         "host": host_name(),
         "torch_threads": 1,
+        "code": code_version(top_level_package(module), _task_package(resolved.task)),
     }
+
+
+def _package_of(function: Any) -> str:
+    """The package whose code a task's or a family's callable runs: the tasks' package for the
+    built-ins, the top-level package of a plugin's module."""
+    module = getattr(getattr(function, "func", function), "__module__", None) or ""
+    package = top_level_package(module)
+    # A library's own function (e.g. `gymnasium.make`) is covered by its version.
+    return TASKS_PACKAGE if package in ("", "benchmark", *LIBRARIES) else package
+
+
+def _task_package(task_name: str) -> str:
+    from benchmark.tasks import get_task
+
+    return _package_of(get_task(task_name).make_env)
 
 
 @functools.cache
@@ -97,18 +122,21 @@ def env_rate_key(task_name: str) -> dict[str, Any]:
         "task_version": get_task(task_name).version,
         "steps": ENV_ALONE_STEPS,
         "host": host_name(),
+        "code": code_version(_task_package(task_name)),
     }
 
 
 def dataset_rate_key(family: str) -> dict[str, Any]:
     """The cache key of a family's collection probe."""
     from benchmark.artifacts.datasets import dataset_key
+    from benchmark.datasets.families import get_data_family
 
     return {
         "kind": "dataset-rate",
         "version": PROBE_VERSION,
         "collector": dataset_key(family, DATASET_PROBE_EPISODES, 0),
         "host": host_name(),
+        "code": code_version(_package_of(get_data_family(family).collect), "benchmark.datasets"),
     }
 
 
@@ -125,6 +153,8 @@ def skill_rate_key(config: Any, obs_dim: int, act_dim: int) -> dict[str, Any]:
         "act_dim": act_dim,
         "host": host_name(),
         "torch_threads": 1,
+        # The skill model's code and its training loop (`benchmark.artifacts.skill_training`).
+        "code": code_version("algorithms", "benchmark.artifacts"),
     }
 
 
