@@ -125,6 +125,13 @@ class AlgorithmEntry:
         return self.target.__name__
 
     @property
+    def module(self) -> str:
+        """The module the class is defined in, without importing it."""
+        if isinstance(self.target, str):
+            return self.target.partition(":")[0]
+        return self.target.__module__
+
+    @property
     def description(self) -> str:
         if self.summary is not None:
             return self.summary

@@ -62,8 +62,6 @@ def algorithm_key(resolved: ResolvedRun, env_shape: Mapping[str, Any]) -> dict[s
 
     entry = get_algorithm(resolved.algorithm)
     hint = entry.cost_hint
-    target = entry.target
-    module = target.partition(":")[0] if isinstance(target, str) else target.__module__
     return {
         "kind": "algorithm-cost",
         "version": PROBE_VERSION,
@@ -74,7 +72,7 @@ def algorithm_key(resolved: ResolvedRun, env_shape: Mapping[str, Any]) -> dict[s
         "probe": {"overrides": dict(hint.probe_overrides), "steps": hint.probe_steps},
         "host": host_name(),
         "torch_threads": 1,
-        "code": code_version(top_level_package(module), _task_package(resolved.task)),
+        "code": code_version(top_level_package(entry.module), _task_package(resolved.task)),
     }
 
 
