@@ -56,7 +56,9 @@ def package_sources_hash(package: str) -> str:
 
 @functools.cache
 def library_versions() -> dict[str, str | None]:
-    """The installed version of each of `LIBRARIES` (None where it is not installed)."""
+    """The installed version of each of `LIBRARIES` (None where it is not installed). Not
+    `benchmark.provenance.package_versions`: that module imports torch, which computing a cache
+    key must not (a dry-run's validation stays torch-free)."""
     versions: dict[str, str | None] = {}
     for name in LIBRARIES:
         try:
