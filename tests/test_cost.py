@@ -284,6 +284,28 @@ def test_dry_run_wall_time_lines_each_keep_to_one_load_condition(tmp_path):
     assert "(for 1 cell)" in describe(estimate), "one cell is singular"
 
 
+def test_dry_run_without_an_estimate_for_some_cells_gives_a_floor_and_says_what_it_leaves_out(
+    tmp_path,
+):
+    """An unknown cost counts 0 in the sums (`--no-probe` on uncached rates): the wall time is
+    then a floor that names what it leaves out, and the probes line does not say none were
+    needed."""
+    estimate = SuiteEstimate(
+        cells=[
+            CellEstimate(_sac_cell(0), 3600.0, "probe"),
+            CellEstimate(_sac_cell(1), None, "no cached rates (not probed)"),
+        ],
+        builds=[],
+        workers=1,
+        cores=2,
+    )
+    text = describe(estimate)
+    [idle] = [line for line in text.splitlines() if "on an idle machine" in line]
+    assert "at least ~60 min (without 1 cell): builds 0 s, then 2 cells 60 min" in idle, idle
+    assert "probes: none run; 1 cell without an estimate" in text
+    assert "probes: none needed" not in text
+
+
 def test_probe_cache_is_keyed_by_host(monkeypatch, tmp_path):
     from benchmark.cost import probe_cache
 

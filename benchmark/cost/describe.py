@@ -133,13 +133,25 @@ def _wall_time_line(estimate: SuiteEstimate, idle: bool) -> str:
     (a figure of the other condition on the same line would read as a part of this one)."""
     share = estimate.core_share(idle)
     condition = "on an idle machine" if idle else "at the present load"
+    unknown = _unestimated(estimate)
+    total = f"~{format_duration(estimate.wall_seconds(idle))}"
+    if unknown:  # an unknown cost counts 0 in the sums: the total is a floor
+        total = f"at least {total} (without {unknown})"
     return (
         f"  {condition} (each worker gets {share:.0%} of a core of {estimate.cores}): "
-        f"~{format_duration(estimate.wall_seconds(idle))}: builds "
+        f"{total}: builds "
         f"{format_duration(estimate.build_wall_seconds(idle))}, then "
         f"{counted(len(estimate.todo), 'cell')} "
         f"{format_duration(estimate.cell_wall_seconds(idle))}"
     )
+
+
+def _unestimated(estimate: SuiteEstimate) -> str:
+    """What the estimate has no figure for ('3 cells and 1 build'), or '' when it has all."""
+    cells = sum(1 for c in estimate.todo if c.seconds is None)
+    builds = sum(1 for b in estimate.builds if not b.build.exists and b.seconds is None)
+    parts = [counted(n, what) for n, what in ((cells, "cell"), (builds, "build")) if n]
+    return " and ".join(parts)
 
 
 def _total_lines(estimate: SuiteEstimate) -> list[str]:
@@ -163,6 +175,8 @@ def _total_lines(estimate: SuiteEstimate) -> list[str]:
             f"probes: {estimate.probes_run} run now in {format_duration(estimate.probe_seconds)}"
             " (cached in the artifact store for the next estimate)"
         )
+    elif _unestimated(estimate):
+        lines.append(f"probes: none run; {_unestimated(estimate)} without an estimate")
     else:
         lines.append("probes: none needed (cached rates and finished runs)")
     lines.extend(f"warning: {p}" for p in estimate.problems)
