@@ -5,6 +5,7 @@ cells (and later runs) load it; `run_cell` on its own builds it if it is missing
 from __future__ import annotations
 
 import io
+import re
 from pathlib import Path
 from typing import Any
 
@@ -19,13 +20,14 @@ from algorithms.skills.model import SkillModel
 from benchmark.__main__ import main
 from benchmark.artifacts.plan import plan_artifacts
 from benchmark.artifacts.store import ArtifactStore
+from benchmark.launchers import builds as builds_module
 from benchmark.launchers.builds import artifact_chains, build_artifacts
 from benchmark.launchers.display import Display
 from benchmark.launchers.local import launch
 from benchmark.plan import expand
 from benchmark.runner import RunOptions, run_cell
 from benchmark.spec import SuiteError, validate_suite
-from tests.helpers import TINY_HIERARCHICAL, RandomActingAlgorithm
+from tests.helpers import TINY_HIERARCHICAL, TINY_RESKILL_SKILLS, RandomActingAlgorithm
 
 TINY_SKILLS = {
     "dataset_episodes": 12,
@@ -248,3 +250,30 @@ def test_a_lone_chains_dataset_collected_by_two_workers_has_the_same_bytes(tmp_p
             {str(p.relative_to(root)): p.read_text() for p in sorted(root.rglob("manifest.json"))}
         )
     assert len(manifests[0]) == 2 and manifests[1] == manifests[0]
+
+
+def test_a_launchs_builds_report_how_far_they_are_in_their_own_units(tmp_path, monkeypatch):
+    """A dataset's collection reports episodes after each chunk, a skill model's training epochs
+    after each epoch ('N of M', and the time left once there is a rate), the last one left to
+    'built' (here every event: the period set to 0)."""
+    monkeypatch.setattr(builds_module, "BUILD_PROGRESS_PERIOD_S", 0.0)
+    three_epochs = {**TINY_RESKILL_SKILLS, "epochs": 3}
+    dsr = {**TINY_HIERARCHICAL, "skills": {"preset": "reskill", "overrides": three_epochs}}
+    cells = expand(validate_suite({**suite(), "algorithms": {"dsr": dsr}}, "s.yaml"))
+    store = ArtifactStore(tmp_path)
+    [[dataset, model]] = artifact_chains(plan_artifacts(cells, store).missing())
+    log: list[str] = []
+    build_artifacts(cells, store, _LoggedDisplay(1, log, tmp_path), workers=1)
+
+    def details(name: str) -> list[str]:
+        return [line.split(": ", 1)[1] for line in log if line.startswith(f"building {name}:")]
+
+    n = dataset.episodes
+    assert details(f"datasets/{dataset.hash}")[0] == f"{n // 4} of {n} episodes"  # 4 chunks
+    assert len(details(f"datasets/{dataset.hash}")) == 3
+    assert re.fullmatch(
+        rf"{3 * n // 4} of {n} episodes, ~.+ left", details(f"datasets/{dataset.hash}")[-1]
+    )
+    assert details(f"skills/{model.hash}")[0] == "1 of 3 epochs"
+    assert re.fullmatch(r"2 of 3 epochs, ~.+ left", details(f"skills/{model.hash}")[1])
+    assert len(details(f"skills/{model.hash}")) == 2

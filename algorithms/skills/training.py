@@ -396,6 +396,7 @@ def train_skills(
     checkpoint_every: int = 5,
     stop_after_epochs: int | None = None,
     should_stop: Callable[[float], bool] | None = None,
+    on_progress: Callable[[int, int], None] | None = None,
 ) -> TrainedSkills:
     """Train the skill model of `config` on `data`.
 
@@ -410,6 +411,7 @@ def train_skills(
             epochs (for tests and time boxes).
         should_stop: asked after every epoch with that epoch's seconds; True ends this session
             early (checkpoint, then `TrainingInterrupted`): a time limit's hook.
+        on_progress: told (epochs done, epochs in all) after every epoch.
 
     Returns:
         The model, its curves and a summary.
@@ -437,6 +439,8 @@ def train_skills(
                 refresh=False,
             )
             session_epochs += 1
+            if on_progress is not None:
+                on_progress(training.epoch, config.epochs)
             stopping = stop_after_epochs is not None and session_epochs >= stop_after_epochs
             if should_stop is not None and should_stop(time.perf_counter() - epoch_start):
                 stopping = True

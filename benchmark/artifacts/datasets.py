@@ -48,6 +48,7 @@ def dataset_artifact(
     noise: bool = True,
     progress: bool = True,
     should_stop: Callable[[float], bool] | None = None,
+    on_progress: Callable[[int, int], None] | None = None,
 ) -> Path:
     """Build (or find) a family's dataset artifact; return its folder.
 
@@ -61,6 +62,7 @@ def dataset_artifact(
         progress: show a progress bar.
         should_stop: asked after each chunk of episodes with its seconds; True stops the
             collection (`CollectionStopped`), its chunks kept for the next build.
+        on_progress: told (episodes collected, episodes in all) after each chunk.
     """
     entry = get_data_family(family)
     count = entry.default_episodes if episodes is None else episodes
@@ -68,7 +70,7 @@ def dataset_artifact(
     chunks = kept_chunks(store.path(DATASETS_KIND, key))
 
     def build(tmp: Path) -> None:
-        with keeping_chunks(chunks, should_stop):
+        with keeping_chunks(chunks, should_stop, on_progress):
             data = entry.collect(count, seed, noise=noise, workers=workers, progress=progress)
         write_dataset(tmp, dataclasses.replace(data, metadata={**key, **data.metadata}))
 

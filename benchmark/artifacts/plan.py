@@ -242,6 +242,7 @@ def build_artifact(
     *,
     results: Path | None = None,
     should_stop: Callable[[float], bool] | None = None,
+    on_progress: Callable[[int, int], None] | None = None,
 ) -> Path:
     """Build one planned artifact if it is missing (its dataset must be built first, for a skill
     model); the one builder of the launchers and of the runner's fallback.
@@ -256,6 +257,8 @@ def build_artifact(
         should_stop: a skill model's training asks it after every epoch with that epoch's
             seconds, a dataset's collection after every chunk of episodes; True stops it
             (`TrainingInterrupted`, `CollectionStopped`), what it did kept.
+        on_progress: told (done, in all) after each of those steps: epochs of a skill model,
+            episodes of a dataset.
 
     Returns:
         Its folder (verified against its manifest).
@@ -270,6 +273,7 @@ def build_artifact(
             noise=artifact.noise,
             progress=False,
             should_stop=should_stop,
+            on_progress=on_progress,
         )
     resume_dir = build_progress(results, artifact.hash) if results is not None else None
     built = build_skills(
@@ -279,6 +283,7 @@ def build_artifact(
         progress=False,
         resume_dir=resume_dir,
         should_stop=should_stop,
+        on_progress=on_progress,
     )
     if results is not None:
         carry(built, results)

@@ -78,12 +78,14 @@ def train_skill_model(
     stop_after_epochs: int | None = None,
     plot: bool = True,
     should_stop: Callable[[float], bool] | None = None,
+    on_progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
     """Train the skill model of `config` on a dataset artifact; write the model, curves and
     summary to `out_dir` and return the summary. With `resume_dir`, a checkpoint is kept there
     every `checkpoint_every` epochs and training resumes from it. `stop_after_epochs` ends this
     session early with `TrainingInterrupted` after that many epochs (for tests and time boxes),
-    as `should_stop` does when it says so (asked after every epoch with its seconds)."""
+    as `should_stop` does when it says so (asked after every epoch with its seconds);
+    `on_progress` is told (epochs done, epochs in all) after every epoch."""
     out_dir = Path(out_dir)
     checkpointer = FileCheckpointer(Path(resume_dir) / "checkpoint.pt") if resume_dir else None
     trained = train_skills(
@@ -94,6 +96,7 @@ def train_skill_model(
         checkpoint_every=checkpoint_every,
         stop_after_epochs=stop_after_epochs,
         should_stop=should_stop,
+        on_progress=on_progress,
     )
     trained.model.save(out_dir)
     write_curves(out_dir / "curves.csv", trained.rows)

@@ -83,6 +83,7 @@ def build_skills(
     plot: bool = True,
     resume_dir: Path | None = None,
     should_stop: Callable[[float], bool] | None = None,
+    on_progress: Callable[[int, int], None] | None = None,
 ) -> Path:
     """The skill artifact of (dataset, config): built once (file lock), verified on every use.
 
@@ -90,7 +91,8 @@ def build_skills(
     store) every `checkpoint_every` epochs and when it is stopped early (`stop_after_epochs`, or
     `should_stop` asked after every epoch with its seconds: `TrainingInterrupted`), and resumes
     from it: a time-limited launch keeps it in its results folder (`build_progress`), so that
-    the next chunk, on any machine, trains on to the same model.
+    the next chunk, on any machine, trains on to the same model. `on_progress` is told (epochs
+    done, epochs in all) after every epoch.
     """
     dataset_dir = Path(dataset_dir)
     verify(dataset_dir)  # a corrupt dataset is refused before anything is trained on it
@@ -110,6 +112,7 @@ def build_skills(
             checkpoint_every=checkpoint_every,
             stop_after_epochs=stop_after_epochs,
             should_stop=should_stop,
+            on_progress=on_progress,
             plot=plot,
         )
         shutil.rmtree(kept)

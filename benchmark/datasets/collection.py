@@ -52,6 +52,7 @@ class CollectionStopped(RuntimeError):
 class _Keeping:
     folder: Path
     should_stop: Callable[[float], bool] | None
+    on_progress: Callable[[int, int], None] | None = None
 
 
 _KEEPING: contextvars.ContextVar[_Keeping | None] = contextvars.ContextVar("keeping", default=None)
@@ -59,12 +60,15 @@ _KEEPING: contextvars.ContextVar[_Keeping | None] = contextvars.ContextVar("keep
 
 @contextlib.contextmanager
 def keeping_chunks(
-    folder: Path, should_stop: Callable[[float], bool] | None = None
+    folder: Path,
+    should_stop: Callable[[float], bool] | None = None,
+    on_progress: Callable[[int, int], None] | None = None,
 ) -> Iterator[None]:
     """Within it, `run_in_chunks` keeps each finished chunk in `folder` (one folder per
     collection: its name must say which) and loads the ones already there; with `should_stop`
-    (asked after each chunk with that chunk's seconds) it may stop early (`CollectionStopped`)."""
-    token = _KEEPING.set(_Keeping(Path(folder), should_stop))
+    (asked after each chunk with that chunk's seconds) it may stop early (`CollectionStopped`);
+    `on_progress` is told (episodes kept, episodes in all) after each chunk."""
+    token = _KEEPING.set(_Keeping(Path(folder), should_stop, on_progress))
     try:
         yield
     finally:
@@ -167,6 +171,8 @@ def run_in_chunks(
                     continue
                 _save_chunk(keeping.folder, index_lists[i], part)
                 seconds, started = time.monotonic() - started, time.monotonic()
+                if keeping.on_progress is not None:
+                    keeping.on_progress(sum(len(index_lists[j]) for j in parts), episodes)
                 if (
                     len(parts) < len(index_lists)
                     and keeping.should_stop

@@ -37,13 +37,43 @@ from benchmark.artifacts.plan import (
     plan_artifacts,
 )
 from benchmark.artifacts.store import ArtifactStore, CorruptArtifact
-from benchmark.cost import counted, one_torch_thread
+from benchmark.cost import counted, format_duration, one_torch_thread
 from benchmark.datasets.collection import CollectionStopped
 from benchmark.launchers.display import Display
 from benchmark.resolved import ResolvedRun
 
 Report = Callable[[str, str, str], None]
-"""Receives a build event: ("started", name, what) or ("built" | "failed", name, detail)."""
+"""Receives a build event: ("started", name, what), ("progress", name, how far) or
+("built" | "failed" | "stopped", name, detail)."""
+
+BUILD_PROGRESS_PERIOD_S = 60.0
+"""Seconds between a build's progress events (a dataset takes minutes to an hour, a model too)."""
+
+
+class ProgressReport:
+    """Turns a build's (done, in all) calls into a "progress" event at most every `period`
+    seconds: '1,250 of 10,000 episodes, ~36 min left', the time left at this session's rate
+    (what a resumed build did before is not counted in it)."""
+
+    def __init__(self, report: Report, name: str, unit: str, period: float) -> None:
+        self.report, self.name, self.unit, self.period = report, name, unit, period
+        self.first: tuple[float, int] | None = None
+        """(when, done) at the first call: the rate is measured from there."""
+        self.last_shown = time.monotonic()
+
+    def __call__(self, done: int, total: int) -> None:
+        now = time.monotonic()
+        if self.first is None:
+            self.first = (now, done)
+        if now - self.last_shown < self.period or done >= total:
+            return
+        self.last_shown = now
+        text = f"{done:,} of {total:,} {self.unit}"
+        since, done_then = self.first
+        if done > done_then and now > since:
+            left = (total - done) * (now - since) / (done - done_then)
+            text += f", ~{format_duration(left)} left"
+        self.report("progress", self.name, text)
 
 
 def artifact_chains(missing: Sequence[PlannedArtifact]) -> list[list[PlannedArtifact]]:
@@ -71,8 +101,8 @@ def build_chain(
     results: Path | None = None,
     deadline: float | None = None,
 ) -> None:
-    """Build one chain's artifacts in order, reporting each; a skill model whose dataset failed
-    fails too.
+    """Build one chain's artifacts in order, reporting each and its progress; a skill model
+    whose dataset failed fails too.
 
     Args:
         chain: a dataset and the skill models on it (`artifact_chains`).
@@ -97,10 +127,17 @@ def build_chain(
             continue
         report("started", name, f"{artifact.what} (for {counted(users[artifact.path], 'cell')})")
         started = time.monotonic()
+        unit = "episodes" if isinstance(artifact, PlannedDataset) else "epochs"
+        progress = ProgressReport(report, name, unit, BUILD_PROGRESS_PERIOD_S)
         try:
             with one_torch_thread():
                 build_artifact(
-                    artifact, store, collectors, results=results, should_stop=_by(deadline)
+                    artifact,
+                    store,
+                    collectors,
+                    results=results,
+                    should_stop=_by(deadline),
+                    on_progress=progress,
                 )
         except TrainingInterrupted as stopped:
             failed[artifact.path] = "stopped"
@@ -128,6 +165,8 @@ def show_build(display: Display, event: str, name: str, detail: str) -> None:
     """Pass a build event to the display."""
     if event == "started":
         display.build_started(name, detail)
+    elif event == "progress":
+        display.build_progress(name, detail)
     else:
         display.build_finished(name, event, detail)
 

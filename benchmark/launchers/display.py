@@ -165,6 +165,10 @@ class Display:
         self._plain(f"{'building':<8} {name}  {what}")
         self._refresh()
 
+    def build_progress(self, name: str, detail: str) -> None:
+        """How far a running build is (`detail`: '1,250 of 10,000 episodes, ~36 min left')."""
+        self._plain(f"{'building':<8} {name}: {detail}")
+
     def build_finished(self, name: str, status: str, detail: str) -> None:
         """An artifact's build ended (`status`: 'built' or 'failed'; `detail`: its time or why)."""
         self.building = None
