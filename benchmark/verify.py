@@ -8,7 +8,8 @@ K; without `--steps`, the whole budget), and compares its evaluation rows with t
 every stored row up to the rerun's last evaluated step, every column but wall_time, exactly (the
 files hold repr-exact floats). It also compares the provenance that can change numbers: the git
 commit and dirty flag and the package versions the run recorded against this checkout's. A finished
-run whose files changed since done.json recorded their checksums is reported as such.
+run whose files changed since done.json recorded their checksums is reported as such, drawn or
+not: every finished cell's checksums are checked first.
 
 A seeded run gives the same rows only on CPUs with the same kernels (its numerics platform,
 `benchmark.provenance.numerics_platform`, which provenance.json records per session), so the
@@ -23,8 +24,8 @@ A skill model the artifact store lacks is taken from the results folder's copy
 nothing.
 
 Each cell gets a verdict (`same`, or `differs` with the differences); the exit status is 1 if any
-differs, 0 otherwise (2: nothing to verify). The audit goes to RESULTS/verify.json, the last one
-per checkout commit (the report shows them).
+differs or any finished cell was modified, 0 otherwise (2: nothing to verify). The audit goes to
+RESULTS/verify.json, the last one per checkout commit (the report shows them).
 """
 
 from __future__ import annotations
@@ -264,6 +265,8 @@ def verify(
     finished = finished_cells(results)
     if not finished:
         raise StatusError(f"{results}: no finished cell to verify")
+    modified = modified_cells(results, finished)
+    report(_checksums_line(len(finished), modified))
     platform = provenance.numerics_platform()
     done, elsewhere = split_by_platform(results, finished, platform)
     if not done:
@@ -300,8 +303,25 @@ def verify(
     elif others and not any_commit:
         report(f"{sum(map(len, others.values()))} finished cells ran at other commits")
         report(f"    ({_counted(others)}): not drawn; --each-commit verifies them too")
+    for audit in audits.values():
+        audit["modified_cells"] = modified
     write_json(results / AUDIT_FILE, {"audits": _kept_audits(results, audits)})
     return audits
+
+
+def modified_cells(results: Path, names: Sequence[str]) -> dict[str, list[str]]:
+    """The finished cells whose files changed since their done.json recorded the checksums,
+    each with those files: every finished cell is checked, drawn or not."""
+    changed = {name: RunFolder(results / name).modified_files() for name in names}
+    return {name: files for name, files in changed.items() if files}
+
+
+def _checksums_line(finished: int, modified: Mapping[str, Sequence[str]]) -> str:
+    if not modified:
+        return f"checksums: all {finished} finished cells match their done.json"
+    listed = "; ".join(f"{name} ({', '.join(files)})" for name, files in sorted(modified.items()))
+    changed = f"{len(modified)} of {finished} finished cells changed since their done.json"
+    return f"checksums: {changed}: {listed}"
 
 
 def verify_here(
@@ -483,7 +503,8 @@ def run_verify_command(args: argparse.Namespace) -> int:
     except StatusError as error:
         print(f"verify: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    differing = 0
+    modified = next(iter(audits.values()), {}).get("modified_cells") or {}
+    differing = len(modified)
     for commit, audit in audits.items():
         differ = sum(1 for c in audit["cells"] if c.get("verdict") != "same")
         differing += differ + bool(audit.get("error"))
@@ -499,5 +520,7 @@ def run_verify_command(args: argparse.Namespace) -> int:
                 else "all the same"
             )
         )
+    if modified:
+        print(f"{len(modified)} finished cells modified after they finished (checksums)")
     print(f"audits in {Path(args.results) / AUDIT_FILE}")
     return EXIT_DIFFERS if differing else EXIT_OK

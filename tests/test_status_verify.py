@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import json
+import random
 import subprocess
 
 import pytest
 
 from benchmark import provenance
 from benchmark.__main__ import main
-from benchmark.files import read_json
+from benchmark.files import file_sha256, read_json
 from benchmark.store import RunFolder
 from benchmark.verify import by_commit, cell_commit, cell_platform
 from tests.helpers import small_suite
@@ -48,7 +49,8 @@ def test_status_verify_and_checksums(finished, capsys):
     # a rerun of 400 env steps gives the same rows
     assert main(["verify", str(results), "--sample", "2", "--steps", "400", "--seed", "1"]) == 0
     out = capsys.readouterr().out
-    assert [line.split()[0] for line in out.splitlines()[:2]] == ["same", "same"], out
+    assert out.splitlines()[0] == "checksums: all 2 finished cells match their done.json"
+    assert [line.split()[0] for line in out.splitlines()[1:3]] == ["same", "same"], out
     audit = read_json(results / "verify.json")["audits"]["abc"]
     assert audit["ok"] and len(audit["cells"]) == 2 and audit["steps"] == 400
 
@@ -71,6 +73,39 @@ def test_status_verify_and_checksums(finished, capsys):
     assert "modified after it finished (checksums in done.json): evals.csv" in out
     assert f"same     {folders[1].name}" in out
     assert not read_json(results / "verify.json")["audits"]["abc"]["ok"]
+
+
+def _rewrite_recorded(folder, name, text):
+    """Write a file of a finished run and record its new checksum in done.json (a run that
+    finished so, not one edited later)."""
+    (folder / name).write_text(text)
+    done = read_json(folder / "done.json")
+    done["checksums"][name] = file_sha256(folder / name)
+    (folder / "done.json").write_text(json.dumps(done))
+
+
+def test_verify_checks_every_finished_cells_checksums_drawn_or_not(finished, capsys):
+    """A cell edited after it finished is reported and fails the verify even when the draw
+    (here one cell of two, seeded) does not pick it."""
+    results = finished
+    first, second = _folders(results)
+    (first / "episodes.csv").write_text("edited\n")
+    capsys.readouterr()
+    for seed in range(20):  # a seed whose draw of one cell is the unedited one
+        chosen = sorted(random.Random(seed).sample([first.name, second.name], 1))
+        if chosen == [second.name]:
+            break
+    code = main(["verify", str(results), "--sample", "1", "--steps", "200", "--seed", str(seed)])
+    out = capsys.readouterr().out
+    assert code == 1, out
+    assert f"same     {second.name}" in out and f"differs  {first.name}" not in out
+    assert (
+        f"checksums: 1 of 2 finished cells changed since their done.json: {first.name} "
+        "(episodes.csv)" in out
+    )
+    assert "1 finished cells modified after they finished (checksums)" in out
+    audit = read_json(results / "verify.json")["audits"]["abc"]
+    assert audit["modified_cells"] == {first.name: ["episodes.csv"]}
 
 
 def test_verify_needs_a_finished_cell(tmp_path, capsys):
@@ -114,7 +149,7 @@ def test_verify_draws_only_the_cells_of_this_machines_numerics_platform(
     record = read_json(first / "provenance.json")
     for session in record["sessions"]:
         session["numerics"] = "AVX2-Elsewhere"
-    (first / "provenance.json").write_text(json.dumps(record))
+    _rewrite_recorded(first, "provenance.json", json.dumps(record))
     capsys.readouterr()
     assert main(["verify", str(results), "--sample", "2", "--steps", "200"]) == 0
     out = capsys.readouterr().out
