@@ -7,8 +7,15 @@ import numpy as np
 import pytest
 
 from benchmark.datasets.families import get_data_family
+from benchmark.datasets.format import Episode
 from benchmark.tasks import get_task
-from benchmark.tasks.metaworld_data import WEAK_EXPERTS, source_tasks
+from benchmark.tasks.metaworld_data import (
+    OBS_LIMIT,
+    WEAK_EXPERTS,
+    dataset_key,
+    kept_episode,
+    source_tasks,
+)
 from benchmark.tasks.metaworld_tasks import DOWNSTREAM_TASKS, expert_policy, make_metaworld_env
 from tests.helpers import collected_twice
 
@@ -68,3 +75,19 @@ def test_metaworlds_expert_solves_at_least_nine_in_ten_noiseless_episodes(task):
                 solved += 1
                 break
     assert solved >= 9, f"{task}: {solved}/10"
+
+
+def test_an_episode_whose_object_leaves_the_scene_is_dropped_and_the_rule_is_in_the_key():
+    """A diverged simulation (an object at hundreds of units, as one peg-unplug-side episode of
+    the 10,000 of collector version 2) is not kept; an episode inside the scene is; the rule is
+    part of the dataset's content address."""
+    observations = np.zeros((50, 39), dtype=np.float32)
+    observations[:, 4:7] = 0.6
+    inside = Episode(0, 32, False, observations, np.zeros((50, 4), dtype=np.float32))
+    assert kept_episode(inside)
+    diverged = observations.copy()
+    diverged[30:, 4] = 677.0
+    assert not kept_episode(Episode(1, 32, False, diverged, inside.actions))
+    short = Episode(2, 0, True, observations[:11], inside.actions[:11])
+    assert not kept_episode(short)  # too short for a window plus a step, as before
+    assert dataset_key(10, 0)["drop_episodes_with_obs_beyond"] == OBS_LIMIT

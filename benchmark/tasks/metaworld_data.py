@@ -47,14 +47,20 @@ from benchmark.tasks.metaworld_tasks import (
 )
 from benchmark.tasks.reskill import controllers as reskill_noise
 
-COLLECTOR_VERSION = "2"
-"""2: the door-open and door-close experts no longer shift the stored observation's door position
-(version 1 stored the position their own `_desired_pos` had edited in place)."""
+COLLECTOR_VERSION = "3"
+"""3: an episode whose observation leaves the scene is dropped (`OBS_LIMIT`). 2: the door-open
+and door-close experts no longer shift the stored observation's door position (version 1 stored
+the position their own `_desired_pos` had edited in place)."""
 DEFAULT_EPISODES = 40_000
 """As ReSkill's block data (and the skill presets' `dataset_episodes`); no paper fixes a number
 for this setting. About 6 h of collection on one core; `suites/metaworld-short.yaml` uses 10,000."""
 SUBSEQ_LEN = 10
 OBS_DIM, ACTION_DIM = 39, 4
+OBS_LIMIT = 10.0
+"""An episode with an observation entry beyond ±OBS_LIMIT is dropped: MetaWorld's scene lies
+within about a metre of the origin, and an object that leaves it (a diverged simulation: one
+peg-unplug-side episode of version 2's 10,000 reached 1,409) makes every minibatch holding one of
+its windows an outlier for the skill models' BatchNorm (docs/long-horizon.md)."""
 WEAK_EXPERTS = ("peg-insert-side-v3", "soccer-v3")
 """Tasks whose MetaWorld expert solves fewer than 90% of noiseless episodes (module docstring)."""
 
@@ -118,7 +124,15 @@ def dataset_key(episodes: int, seed: int, noise: bool = True) -> dict[str, Any]:
         "seed": int(seed),
         "noise": reskill_noise.noise_key(noise),
         "drop_episodes_up_to_steps": SUBSEQ_LEN + 1,
+        "drop_episodes_with_obs_beyond": OBS_LIMIT,
     }
+
+
+def kept_episode(episode: Episode) -> bool:
+    """Whether a collected episode goes into the dataset: longer than a skill window plus one
+    step, and every observation inside the scene (`OBS_LIMIT`)."""
+    inside = float(np.abs(episode.observations).max(initial=0.0)) <= OBS_LIMIT
+    return len(episode.actions) > SUBSEQ_LEN + 1 and inside
 
 
 def collect_demonstrations(
@@ -129,7 +143,7 @@ def collect_demonstrations(
         _run_chunk, lambda indices: (seed, indices, noise), episodes, workers, "metaworld demos",
         progress,
     )  # fmt: skip
-    kept = [ep for ep in results if len(ep.actions) > SUBSEQ_LEN + 1]
+    kept = [ep for ep in results if kept_episode(ep)]
     return scripted_demonstrations(
         kept,
         episodes,
