@@ -175,8 +175,8 @@ def _total_lines(estimate: SuiteEstimate) -> list[str]:
             f"probes: {estimate.probes_run} run now in {format_duration(estimate.probe_seconds)}"
             " (cached in the artifact store for the next estimate)"
         )
-    elif _unestimated(estimate):
-        lines.append(f"probes: none run; {_unestimated(estimate)} without an estimate")
+    elif unestimated := _unestimated(estimate):
+        lines.append(f"probes: none run; {unestimated} without an estimate")
     else:
         lines.append("probes: none needed (cached rates and finished runs)")
     lines.extend(f"warning: {p}" for p in estimate.problems)
