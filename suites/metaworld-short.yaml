@@ -15,12 +15,8 @@ tasks:
   - metaworld/stick-pull-v3
   - metaworld/shelf-place-v3
 algorithms:
-  # batch_norm_stats: recomputed (not ReSkill's running averages): on metaworld-short's data the
-  # ReSkill-preset model's held-out reconstruction MSE spikes from ~0.031 to 0.08-0.21 in about one
-  # epoch of six, as the last minibatches move the running BatchNorm statistics, and its last epoch
-  # was one (0.130; recomputed 0.030; docs/fidelity.md).
   dsr: &metaworld_skills
-    skills: {preset: reskill, overrides: {dataset_episodes: 10000, min_iterations: 56000, batch_norm_stats: recomputed}}
+    skills: {preset: reskill, overrides: {dataset_episodes: 10000, min_iterations: 56000}}
   reskill: *metaworld_skills
   spirl:
     skills: {preset: spirl, overrides: {dataset_episodes: 10000, epoch_cycles: 1, min_iterations: 56000}}
