@@ -28,6 +28,12 @@ demonstration's own source task).
    actions computed on the demonstration's own states (teacher forcing) executed open loop: the
    gap between that and the closed-loop rate is what feeding the decoder its own states costs.
 
+4. Where the model has BatchNorm layers, checks that its saved statistics are sound: the
+   held-out MSE of the saved model against the same weights with their statistics re-estimated
+   over two other draws of training windows (`recompute_batch_norm_statistics`, seeds + 1 and
+   + 2), and the epochs of the curve's second half whose held-out MSE is over twice that half's
+   median (spikes: the running averages moved by an outlying minibatch; docs/fidelity.md).
+
 Prints a JSON report (and writes it with --out).
 """
 
@@ -46,9 +52,16 @@ import torch
 
 from algorithms.skills.config import preset_names, resolve_skill_config
 from algorithms.skills.model import SkillModel
+from algorithms.skills.training import (
+    batch_norms,
+    evaluate,
+    recompute_batch_norm_statistics,
+    split_segments,
+)
 from benchmark.artifacts.cli import parse_overrides
 from benchmark.artifacts.datasets import dataset_artifact
 from benchmark.artifacts.skill_curves import read_curves
+from benchmark.artifacts.skill_training import open_segments
 from benchmark.artifacts.skills import skill_artifact
 from benchmark.artifacts.store import ArtifactStore
 from benchmark.datasets.families import get_data_family
@@ -122,6 +135,47 @@ def execute(env: Any, env_seed: int, actions: np.ndarray) -> bool:
     return success
 
 
+def batch_norm_report(
+    path: Path, dataset: Path, curves: list[dict[str, float]]
+) -> dict[str, Any] | None:
+    """The saved BatchNorm statistics against re-estimated ones, and the curve's spikes.
+
+    Args:
+        path: the skill artifact.
+        dataset: the dataset it was trained on.
+        curves: its per-epoch rows (`read_curves`).
+
+    Returns:
+        None for a model without BatchNorm; else the held-out MSE of the saved model and of its
+        weights with statistics recomputed over the windows of seeds + 1 and + 2, and the
+        second half's spike epochs (held-out MSE over twice that half's median).
+    """
+    model = SkillModel.load(path)
+    if not batch_norms(model):
+        return None
+    config = model.config
+    data = open_segments(dataset)
+    split = split_segments(data, config)
+    report: dict[str, Any] = {
+        "saved": evaluate(model, data, split.val_starts, config.seed + 1)["recon_mse"]
+    }
+    for shift in (1, 2):
+        model = SkillModel.load(path)
+        other = config.model_copy(update={"seed": config.seed + shift})
+        recompute_batch_norm_statistics(
+            model, data, split.train_episodes, split.train_starts, other
+        )
+        metrics = evaluate(model, data, split.val_starts, config.seed + 1)
+        report[f"recomputed_seed_plus_{shift}"] = metrics["recon_mse"]
+    half = curves[len(curves) // 2 :]
+    median = float(np.median([row["val_recon_mse"] for row in half]))
+    report["second_half_median"] = median
+    report["spike_epochs"] = [
+        int(row["epoch"]) for row in half if row["val_recon_mse"] > 2 * median
+    ]
+    return report
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--family", default="blocks", help="the data family (default blocks)")
@@ -150,6 +204,9 @@ def main(argv: list[str] | None = None) -> int:
     if family.replay_start is None:
         parser.error(f"data family {args.family!r} cannot recreate a demonstration's start")
     path = skill_artifact(args.family, config, store, workers=args.workers)
+    training_data = dataset_artifact(  # found: the skill build made it
+        args.family, store, config.dataset_episodes, config.dataset_seed, workers=args.workers
+    )
     build_s = time.perf_counter() - started
     summary = json.loads((path / "summary.json").read_text())
     curves = read_curves(path / "curves.csv")
@@ -210,6 +267,7 @@ def main(argv: list[str] | None = None) -> int:
         },
         "epochs": len(curves),
         "iterations": summary["iterations"],
+        "batch_norm": batch_norm_report(path, training_data, curves),
         "build_seconds_this_call": round(build_s, 1),
         "replay": {
             "demo_episodes": args.demo_episodes,
