@@ -11,8 +11,11 @@ description: DSR, ReSkill, SPiRL, the DSR ablations and SAC on MetaWorld's hard 
 tasks:
   - metaworld/assembly-v3
   - metaworld/disassemble-v3
+  # no skill method sees a reward here at step 0: NoRefinement's and SPiRL's untrained policies
+  # score 0.0 in all of 20 episodes (docs/long-horizon.md, the step-0 table)
   - metaworld/pick-place-wall-v3
   - metaworld/stick-pull-v3
+  # at step 0 only NoRefinement's prior-sampled skills see a reward (one or two of 20 episodes)
   - metaworld/shelf-place-v3
 algorithms:
   dsr: &metaworld_skills
