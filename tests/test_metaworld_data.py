@@ -14,6 +14,7 @@ from benchmark.tasks.metaworld_data import (
     WEAK_EXPERTS,
     dataset_key,
     kept_episode,
+    run_episode,
     source_tasks,
 )
 from benchmark.tasks.metaworld_tasks import DOWNSTREAM_TASKS, expert_policy, make_metaworld_env
@@ -91,3 +92,13 @@ def test_an_episode_whose_object_leaves_the_scene_is_dropped_and_the_rule_is_in_
     short = Episode(2, 0, True, observations[:11], inside.actions[:11])
     assert not kept_episode(short)  # too short for a window plus a step, as before
     assert dataset_key(10, 0)["drop_episodes_with_obs_beyond"] == OBS_LIMIT
+
+
+def test_noisy_expert_episodes_mostly_reach_their_goals():
+    """A regression guard on a fixed sample, not the measurement (docs/long-horizon.md: 4,215 of
+    4,300 noisy episodes of seed 0, 98%): the first 12 noisy episodes of seed 0, of 10 source
+    tasks, all succeed on this commit; fewer than 10 would mean the noise or the experts broke."""
+    envs: dict[str, object] = {}
+    episodes = [run_episode(envs, 0, index, noise=True) for index in range(12)]
+    assert len({episode.controller for episode in episodes}) >= 8
+    assert sum(episode.success for episode in episodes) >= 10, [e.success for e in episodes]
