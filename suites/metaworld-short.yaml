@@ -15,7 +15,7 @@ tasks:
   # score 0.0 in all of 20 episodes (docs/long-horizon.md, the step-0 table)
   - metaworld/pick-place-wall-v3
   - metaworld/stick-pull-v3
-  # at step 0 only NoRefinement's prior-sampled skills see a reward (one or two of 20 episodes)
+  # at step 0 only NoRefinement's prior-sampled skills see a reward (one of 20 episodes)
   - metaworld/shelf-place-v3
 algorithms:
   dsr: &metaworld_skills
