@@ -8,7 +8,7 @@ first dataset, one peg-unplug-side episode of 10,000 held an object at up to 1,4
 deviation per observation feature (the five largest of each), the steps with any entry beyond
 `--limit`, and the `--top` episodes by their largest |x|, each with its controller, its feature
 and how far it is above the 99.9th percentile of that feature over the other episodes' steps.
-Reads the dataset memory-mapped; writes nothing.
+Reads the dataset memory-mapped (holding one float32 copy of its |observations|); writes nothing.
 """
 
 from __future__ import annotations
@@ -42,11 +42,11 @@ def outlier_report(folder: Path, top: int = 5, limit: float = 10.0) -> dict[str,
         The report as a JSON-ready dict.
     """
     steps = open_steps(folder)
-    observations = np.asarray(steps.observations, dtype=np.float64)
-    magnitude = np.abs(observations)
+    magnitude = np.abs(steps.observations)  # one float32 copy; the memory map stays read-only
+    step_max = magnitude.max(axis=1)
     info = np.load(folder / EPISODE_INFO)
     controllers = json.loads((folder / METADATA).read_text()).get("controllers", [])
-    per_episode = np.array([magnitude[s:e].max() for s, e in steps.episode_bounds])
+    per_episode = np.array([step_max[s:e].max() for s, e in steps.episode_bounds])
     ranked = np.argsort(per_episode)[::-1][:top]
     episodes = []
     for rank in ranked:
@@ -70,11 +70,11 @@ def outlier_report(folder: Path, top: int = 5, limit: float = 10.0) -> dict[str,
         )
     return {
         "dataset": str(folder),
-        "steps": len(observations),
+        "steps": len(step_max),
         "episodes": len(steps.episode_bounds),
         "max_abs_by_feature": largest(magnitude.max(axis=0), top),
-        "std_by_feature": largest(observations.std(axis=0), top),
-        "steps_beyond_limit": {"limit": limit, "count": int((magnitude > limit).any(axis=1).sum())},
+        "std_by_feature": largest(np.std(steps.observations, axis=0, dtype=np.float64), top),
+        "steps_beyond_limit": {"limit": limit, "count": int((step_max > limit).sum())},
         "top_episodes": episodes,
     }
 
