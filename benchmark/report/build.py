@@ -29,6 +29,7 @@ from benchmark.report.sections.diagnostics import diagnostics
 from benchmark.report.sections.per_task import final_scores, sample_efficiency
 from benchmark.report.sections.provenance import provenance
 from benchmark.report.sections.references import references
+from benchmark.report.sections.returns import returns_on_success_tasks
 from benchmark.report.sections.summary import summary
 from benchmark.report.sections.training import training_curves
 from benchmark.report.sections.variants import ablations, sweeps
@@ -70,6 +71,7 @@ def report_sections(context: ReportContext) -> tuple[list[Section], AggregatesSe
         headline,
         final_scores(context),
         sample_efficiency(context),
+        returns_on_success_tasks(context),
         training_curves(context),
         diagnostics(context),
         ablations(context),

@@ -35,9 +35,10 @@ class FinalScoreRule:
         if self.last_k < 1:
             raise ValueError(f"last_k must be at least 1, got {self.last_k}")
 
-    def describe(self) -> str:
+    def describe(self, of: str = "scores") -> str:
+        """The rule in words, for the report (`of`: what it averages)."""
         return (
-            f"the mean of the last {self.last_k} evaluations' scores of each finished run "
+            f"the mean of the last {self.last_k} evaluations' {of} of each finished run "
             f"(all of them where a run has fewer than {self.last_k})"
         )
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,6 +14,7 @@ from benchmark.report import figures as fig
 from benchmark.report.aggregates import Interval
 from benchmark.report.context import ReportContext
 from benchmark.report.estimates import task_interval
+from benchmark.report.load import CellRecord, TaskInfo
 from benchmark.report.partial import CURVE_NOTE, PARTIAL_NOTE, curve_notes, shown_seeds
 from benchmark.report.published import reference_lines
 from benchmark.report.render import Block, FigureBlock, Heading, Paragraph, Table
@@ -138,13 +140,21 @@ def final_scores(context: ReportContext) -> Section:
     return Section(blocks, (table,))
 
 
-def eval_curve(context: ReportContext, method: str, task: str) -> fig.Curve | None:
+def eval_curve(
+    context: ReportContext,
+    method: str,
+    task: str,
+    values: Callable[[CellRecord, TaskInfo], np.ndarray] = eval_scores,
+    label: str = "curve",
+) -> fig.Curve | None:
     """The method's score at each evaluation step all its finished runs share on the task.
 
     Args:
         context: the scored results.
         method: a method label.
         task: a task name.
+        values: a run's value at each of its evaluations (default: its score).
+        label: names the curve's bootstrap seed (one per kind of curve).
 
     Returns:
         The mean over finished runs with a bootstrap band, or None without finished runs or
@@ -157,9 +167,9 @@ def eval_curve(context: ReportContext, method: str, task: str) -> fig.Curve | No
     if not common:
         return None
     info = context.results.tasks[task]
-    matrix = np.array([eval_scores(c, info)[np.searchsorted(c.steps, common)] for c in done])
+    matrix = np.array([values(c, info)[np.searchsorted(c.steps, common)] for c in done])
     mean, low, high = agg.bootstrap_mean(
-        matrix, context.seed("curve", method, task), context.options.curve_reps
+        matrix, context.seed(label, method, task), context.options.curve_reps
     )
     return fig.Curve(np.array(common), mean, low, high, len(done))
 
