@@ -46,7 +46,9 @@ def _set_returns(results: Path, task: str) -> None:
         evals.write_text(format_eval_rows(rows))
 
 
-def _report(root: Path, tasks: list[SyntheticTask], statuses=None) -> ReportOutput:  # type: ignore[no-untyped-def]
+def _report(
+    root: Path, tasks: list[SyntheticTask], statuses: dict[tuple[str, str, int], str] | None = None
+) -> ReportOutput:
     suite = SyntheticSuite(
         root.name,
         tasks,
@@ -70,7 +72,9 @@ def report(tmp_path_factory: pytest.TempPathFactory) -> ReportOutput:
     return _report(root, [SUCCESS, RETURN], {("ppo", SUCCESS.name, 2): "unfinished"})
 
 
-def test_final_return_is_the_mean_over_finished_runs_of_their_last_three_returns(report) -> None:  # type: ignore[no-untyped-def]
+def test_final_return_is_the_mean_over_finished_runs_of_their_last_three_returns(
+    report: ReportOutput,
+) -> None:
     rows = {r["method"]: r for r in report.tables["eval_returns"].records()}
     # steps 0..4000; the last 3 evaluations' mean step / 1000 is 3
     sac = np.mean([known_return("sac", s, 3000) for s in (0, 1, 2)])
@@ -81,12 +85,12 @@ def test_final_return_is_the_mean_over_finished_runs_of_their_last_three_returns
     assert rows["sac"]["final_return_ci_low"] <= sac <= rows["sac"]["final_return_ci_high"]
 
 
-def test_only_success_scored_tasks_get_returns(report) -> None:  # type: ignore[no-untyped-def]
+def test_only_success_scored_tasks_get_returns(report: ReportOutput) -> None:
     tasks = {r["task"] for r in report.tables["eval_returns"].records()}
     assert tasks == {SUCCESS.name}
 
 
-def test_the_returns_figure_and_table_are_in_the_report(report) -> None:  # type: ignore[no-untyped-def]
+def test_the_returns_figure_and_table_are_in_the_report(report: ReportOutput) -> None:
     assert (report.out / "figures" / "eval_returns.png").is_file()
     text = report.markdown.read_text()
     assert "## Evaluation returns on success-scored tasks" in text
