@@ -9,7 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from benchmark.report import ReportOptions, ReportOutput, generate_report
+from benchmark.report import ReportOptions, ReportOutput, generate_report, load_results
+from benchmark.report.context import ReportContext
+from benchmark.report.sections.returns import returns_on_success_tasks
 from benchmark.store import format_eval_rows, read_eval_rows
 from benchmark.tasks.base import Score
 from tests.synthetic_results import (
@@ -98,7 +100,10 @@ def test_the_returns_figure_and_table_are_in_the_report(report: ReportOutput) ->
 
 
 def test_a_suite_without_success_scored_tasks_has_no_returns_section(tmp_path: Path) -> None:
-    output = _report(tmp_path, [RETURN])
-    assert "eval_returns" not in output.tables
-    assert not (output.out / "figures" / "eval_returns.png").exists()
-    assert "Evaluation returns" not in output.markdown.read_text()
+    suite = SyntheticSuite("ret-only", [RETURN], list(OFFSET), [0], level_curve(OFFSET), 3)
+    results = load_results(write_synthetic_results(tmp_path, suite), synthetic_lookup([RETURN]))
+    context = ReportContext.create(
+        results, ReportOptions(lookup=synthetic_lookup([RETURN]), **FAST)
+    )
+    section = returns_on_success_tasks(context)
+    assert (section.blocks, section.tables, section.figures) == ((), (), ())
