@@ -76,7 +76,7 @@ def page(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_every_image_is_an_embedded_png(page: Path) -> None:
     html = page.read_text()
     sources = re.findall(r'<img src="([^"]+)"', html)
-    assert len(sources) == 6  # curves, aggregates, profiles, P(X>Y), ablation, sweep
+    assert len(sources) == 7  # curves, returns, aggregates, profiles, P(X>Y), ablation, sweep
     for src in sources:
         assert src.startswith("data:image/png;base64,")
         assert base64.b64decode(src.split(",", 1)[1]).startswith(PNG_MAGIC)
@@ -89,8 +89,8 @@ def test_page_renders_with_every_figure_loaded(page: Path, tmp_path: Path) -> No
     body = re.search(r"<body[^>]*>", dom.stdout)
     assert body, dom.stdout[:500]
     marks = dict(re.findall(r'data-images-(\w+)="(\d+)"', body.group(0)))
-    assert marks == {"total": "6", "loaded": "6", "failed": "0"}, body.group(0)
-    assert dom.stdout.count('data-loaded="yes"') == 6
+    assert marks == {"total": "7", "loaded": "7", "failed": "0"}, body.group(0)
+    assert dom.stdout.count('data-loaded="yes"') == 7
 
     shot = tmp_path / "screenshot.png"
     run = _chromium(

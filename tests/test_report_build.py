@@ -224,6 +224,7 @@ def test_ablation_sweep_and_reference_tables(synthetic: Path, report) -> None:  
     names = {p.name for p in report.figures}
     assert names == {
         "sample_efficiency.png",
+        "eval_returns.png",
         "aggregates.png",
         "performance_profiles.png",
         "probability_of_improvement.png",
