@@ -49,7 +49,7 @@ def final_return(context: ReportContext, method: str, task: str) -> Interval | N
         The mean with a percentile bootstrap 95% CI (NaN bounds below 2 runs), each run's final
         return taken by the report's final-score rule; None without a finished run.
     """
-    done = [c for c in context.cells(method, task) if c.status == "done" and len(c.returns)]
+    done = [c for c in context.cells(method, task) if c.status == "done"]
     if not done:
         return None
     finals = np.array(
@@ -70,7 +70,7 @@ def _rows(
         for task in tasks:
             cells = context.cells(method, task)
             if cells:
-                runs = sum(c.status == "done" for c in cells)
+                runs = len(context.runs(method, task))
                 rows.append((method, task, runs, len(cells), final_return(context, method, task)))
     return rows
 
