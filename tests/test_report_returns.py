@@ -87,6 +87,21 @@ def test_final_return_is_the_mean_over_finished_runs_of_their_last_three_returns
     assert rows["sac"]["final_return_ci_low"] <= sac <= rows["sac"]["final_return_ci_high"]
 
 
+def test_the_change_is_each_runs_final_return_less_its_own_step_0_return(
+    report: ReportOutput,
+) -> None:
+    rows = {r["method"]: r for r in report.tables["eval_returns"].records()}
+    # every run's final return is its step-0 return (offset + 100·seed) plus 3
+    assert rows["sac"]["start_return"] == pytest.approx(OFFSET["sac"] + 100.0)
+    assert rows["ppo"]["start_return"] == pytest.approx(OFFSET["ppo"] + 50.0)
+    for method in OFFSET:
+        change = rows[method]
+        assert change["change"] == pytest.approx(3.0)
+        # paired: the seeds' spread of 100 per seed cancels, so the interval is the point
+        assert change["change_ci_low"] == pytest.approx(3.0)
+        assert change["change_ci_high"] == pytest.approx(3.0)
+
+
 def test_only_success_scored_tasks_get_returns(report: ReportOutput) -> None:
     tasks = {r["task"] for r in report.tables["eval_returns"].records()}
     assert tasks == {SUCCESS.name}

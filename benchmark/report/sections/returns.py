@@ -8,6 +8,7 @@ whose score is the success rate (as returns of one task, never averaged across t
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -21,9 +22,25 @@ from benchmark.report.partial import CURVE_NOTE, PARTIAL_NOTE, curve_notes, show
 from benchmark.report.render import Block, FigureBlock, Heading, Paragraph, Table
 from benchmark.report.section import PendingFigure, Section
 from benchmark.report.sections.per_task import eval_curve
-from benchmark.report.tables import DataTable, Value, interval_columns, interval_values, text_rows
+from benchmark.report.tables import (
+    DataTable,
+    Value,
+    interval_columns,
+    interval_values,
+    shown,
+    shown_interval,
+    text_rows,
+)
 
-COLUMNS = ("method", "task", "runs", "cells", *interval_columns("final_return"))
+COLUMNS = (
+    "method",
+    "task",
+    "runs",
+    "cells",
+    "start_return",
+    *interval_columns("final_return"),
+    *interval_columns("change"),
+)
 
 
 def success_tasks(context: ReportContext) -> list[str]:
@@ -37,8 +54,25 @@ def eval_returns(cell: CellRecord, info: TaskInfo) -> np.ndarray:
     return cell.returns.astype(float)
 
 
-def final_return(context: ReportContext, method: str, task: str) -> Interval | None:
-    """The mean over the method's finished runs of each run's final return on the task.
+def start_return(cell: CellRecord) -> float:
+    """A run's return at its step-0 evaluation (the untrained policy); NaN without one."""
+    return float(cell.returns[0]) if len(cell.steps) and cell.steps[0] == 0 else float("nan")
+
+
+@dataclasses.dataclass(frozen=True)
+class ReturnSummary:
+    """What a method's finished runs on one task returned, as the table shows it."""
+
+    start: float
+    """Mean step-0 return."""
+    final: Interval
+    """Mean final return (the final-score rule) with its bootstrap CI."""
+    change: Interval
+    """Mean of each run's final minus its own step-0 return (paired), with its bootstrap CI."""
+
+
+def summarise_returns(context: ReportContext, method: str, task: str) -> ReturnSummary | None:
+    """The step-0, final and paired change of the method's finished runs' returns on the task.
 
     Args:
         context: the scored results.
@@ -46,33 +80,80 @@ def final_return(context: ReportContext, method: str, task: str) -> Interval | N
         task: a task name.
 
     Returns:
-        The mean with a percentile bootstrap 95% CI (NaN bounds below 2 runs), each run's final
-        return taken by the report's final-score rule; None without a finished run.
+        Means over the finished runs, final and change with a percentile bootstrap 95% CI
+        (NaN bounds below 2 runs), each run's final return taken by the report's final-score
+        rule; None without a finished run.
     """
     done = [c for c in context.cells(method, task) if c.status == "done"]
     if not done:
         return None
-    finals = np.array(
-        [context.rule.final(eval_returns(c, context.results.tasks[task])) for c in done]
+    info = context.results.tasks[task]
+    finals = np.array([context.rule.final(eval_returns(c, info)) for c in done])
+    starts = np.array([start_return(c) for c in done])
+    reps = context.options.task_reps
+    started = ~np.isnan(starts)
+    return ReturnSummary(
+        float(starts[started].mean()) if started.any() else float("nan"),
+        _interval(finals, context.seed("return", method, task), reps),
+        _interval(
+            finals[started] - starts[started], context.seed("return-change", method, task), reps
+        ),
     )
-    mean, low, high = agg.bootstrap_mean(
-        finals, context.seed("return", method, task), context.options.task_reps
-    )
+
+
+def _interval(values: np.ndarray, seed: int, reps: int) -> Interval:
+    """The mean of `values` with its percentile bootstrap 95% CI (all NaN when empty)."""
+    if not len(values):
+        return Interval(float("nan"), float("nan"), float("nan"))
+    mean, low, high = agg.bootstrap_mean(values, seed, reps)
     return Interval(float(mean[0]), float(low[0]), float(high[0]))
 
 
 def _rows(
     context: ReportContext, tasks: list[str]
-) -> list[tuple[str, str, int, int, Interval | None]]:
-    """(method, task, finished runs, planned cells, final return) per main method × task."""
+) -> list[tuple[str, str, int, int, ReturnSummary | None]]:
+    """(method, task, finished runs, planned cells, returns) per main method × task."""
     rows = []
     for method in context.main:
         for task in tasks:
             cells = context.cells(method, task)
             if cells:
                 runs = len(context.runs(method, task))
-                rows.append((method, task, runs, len(cells), final_return(context, method, task)))
+                summary = summarise_returns(context, method, task)
+                rows.append((method, task, runs, len(cells), summary))
     return rows
+
+
+def _table_row(
+    method: str, task: str, runs: int, cells: int, summary: ReturnSummary | None
+) -> tuple[Value, ...]:
+    if summary is None:
+        return (method, task, runs, cells, None, *interval_values(None), *interval_values(None))
+    return (
+        method,
+        task,
+        runs,
+        cells,
+        summary.start,
+        *interval_values(summary.final),
+        *interval_values(summary.change),
+    )
+
+
+def _shown_row(
+    method: str, task: str, runs: int, cells: int, summary: ReturnSummary | None
+) -> tuple[Value, ...]:
+    if summary is None:
+        missing = shown_seeds(None, runs, cells)
+        return (method, task, "–", missing, "–", f"{runs}/{cells}")
+    return (
+        method,
+        task,
+        shown(summary.start),
+        shown_seeds(summary.final, runs, cells),
+        shown_interval(summary.change) if not np.isnan(summary.change.estimate) else "–",
+        f"{runs}/{cells}",
+    )
 
 
 def returns_on_success_tasks(context: ReportContext) -> Section:
@@ -92,23 +173,23 @@ def returns_on_success_tasks(context: ReportContext) -> Section:
     table = DataTable(
         "eval_returns",
         COLUMNS,
-        tuple((m, t, runs, cells, *interval_values(mean)) for m, t, runs, cells, mean in rows),
+        tuple(_table_row(*row) for row in rows),
     )
-    shown: list[tuple[Value, ...]] = [
-        (m, t, shown_seeds(mean, runs, cells), f"{runs}/{cells}")
-        for m, t, runs, cells, mean in rows
-    ]
+    shown_rows: list[tuple[Value, ...]] = [_shown_row(*row) for row in rows]
     blocks: tuple[Block, ...] = (
         Heading("Evaluation returns on success-scored tasks"),
         Paragraph(
             "The success rate stays at 0 until a policy finishes the task; the task's own shaped "
             "reward shows how far it gets before that. Final return of a run: "
-            f"{context.rule.describe('returns')}; mean over runs with a percentile bootstrap "
-            "95% CI. Returns of different tasks are on different scales and are never averaged."
+            f"{context.rule.describe('returns')}; its change: the final return less the run's "
+            "own step-0 return (the untrained policy, a skill prior's where it has one), so "
+            "what training added. Means over runs, final and change with a percentile "
+            "bootstrap 95% CI. Returns of different tasks are on different scales and are "
+            "never averaged."
         ),
         Table(
-            ("method", "task", "final return [95% CI]", "runs"),
-            text_rows(shown),
+            ("method", "task", "step 0", "final return [95% CI]", "change [95% CI]", "runs"),
+            text_rows(shown_rows),
             "Final evaluation return per method × task",
             "tables/eval_returns.csv",
         ),
