@@ -3,9 +3,11 @@ both against the physics limit of the same model, measured in the same run.
 
 Three timings per task, interleaved episode by episode on the same random actions in [-1, 1]:
 - **adapter**: `benchmark.tasks.robosuite.tasks.RobosuiteEnv.step` (the gymnasium env the harness
-  sees: clipping, robosuite's step, the observation vector, `_check_success`);
+  sees: clipping, robosuite's step as `benchmark.tasks.robosuite.substeps.FastStep` takes it, the
+  observation vector, `_check_success`);
 - **robosuite**: the same configured robosuite env's own `step` (no renderer, no cameras, unused
-  observables off, soft resets), i.e. what the adapter adds is the difference;
+  observables off, soft resets): the same simulation bit for bit, through robosuite's objects at
+  every substep;
 - **physics**: bare `mujoco.mj_step` on the env's own model and data, replaying the actuator inputs
   robosuite's controller wrote before each physics substep (recorded on an untimed pass through the
   env), from the same reset state: the same simulation without robosuite's controller, observables

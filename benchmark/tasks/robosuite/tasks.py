@@ -28,6 +28,9 @@ What the env is, and why it is not robosuite's own `GymWrapper`:
   robosuite no longer draws from.
 - **Soft resets** (`hard_reset=False`): a reset rewinds the loaded simulation instead of rebuilding
   the model from XML; the scene is the same, so the reset is cheaper and equally deterministic.
+- **The step** is robosuite's, with the arm's OSC torques of a policy step's in-between physics
+  substeps computed without robosuite's per-substep bookkeeping (`substeps.FastStep`): the same
+  simulation bit for bit, ~1.8x the step rate on Lift and Stack.
 - **Reward and success**: robosuite's sparse reward (1 per step while the task is solved, scale
   1.0) and `info["success"]` from the env's own `_check_success()`. Scores are success rates.
 
@@ -225,6 +228,10 @@ class RobosuiteEnv(gym.Env[Obs, Act]):
             self.sim_env.placement_initializer.rng = self.sim_env.rng
         for name in UNUSED_OBSERVABLES:
             self.sim_env.modify_observable(name, "enabled", False)
+        from benchmark.tasks.robosuite.substeps import FastStep, unsupported
+
+        # robosuite's own step where FastStep does not reproduce it bit for bit (substeps.py)
+        self._step = self.sim_env.step if unsupported(self.sim_env) else FastStep(self.sim_env)
         low, high = self.sim_env.action_spec
         self.action_space = Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         self.observation_space = Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
@@ -253,7 +260,7 @@ class RobosuiteEnv(gym.Env[Obs, Act]):
 
     def step(self, action: Act) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
         clipped = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        observations, reward, _, _ = self.sim_env.step(clipped)
+        observations, reward, _, _ = self._step(clipped)
         success = float(self.sim_env._check_success())
         return self._vector(observations), float(reward), False, False, {"success": success}
 
