@@ -43,6 +43,8 @@ def unsupported(sim_env: Any) -> str | None:
 
     if robosuite.__version__ != ROBOSUITE_VERSION:
         return f"robosuite {robosuite.__version__} (its code was read at {ROBOSUITE_VERSION})"
+    if sim_env.has_renderer or sim_env.viewer is not None:
+        return "a renderer (its viewer is updated at every step)"
     if not sim_env.lite_physics:
         return "robosuite's full physics (lite_physics=False)"
     if len(sim_env.robots) != 1:
