@@ -13,7 +13,7 @@ import pytest
 from benchmark.tasks.robosuite import substeps
 from benchmark.tasks.robosuite.controllers import CONTROLLERS
 from benchmark.tasks.robosuite.substeps import FastStep, unsupported
-from benchmark.tasks.robosuite.tasks import ROBOSUITE_TASKS, RobosuiteEnv
+from benchmark.tasks.robosuite.tasks import RobosuiteEnv, make_robosuite_env
 
 pytest.importorskip("robosuite")
 
@@ -21,8 +21,9 @@ STATE = ("qpos", "qvel", "act", "ctrl", "qacc_warmstart", "time")
 
 
 def _env(env_name: str) -> RobosuiteEnv:
-    task = ROBOSUITE_TASKS[env_name]
-    return RobosuiteEnv(env_name, task.objects, task.horizon)
+    env = make_robosuite_env(env_name).unwrapped
+    assert isinstance(env, RobosuiteEnv)
+    return env
 
 
 def _assert_same_step(
