@@ -5,8 +5,10 @@ the env's spaces, the seed and the device. The harness then calls `train(ctx)`, 
 training loop against `ctx.env`, an env that counts every step against the run's budget.
 
 The harness owns evaluation and checkpoints, so every algorithm is measured the same way:
-- Evaluation: every `eval.interval` env steps the harness takes `eval_policy()` and runs it on its
-  own,   separately seeded eval envs. The algorithm never sees the eval envs.
+- Evaluation: at step 0, at every multiple of `eval.interval` env steps and at the budget, the
+  harness takes `eval_policy()` and runs it on its own, separately seeded eval envs. It does so
+  at the algorithm's next env call after that step (or when `train` returns), so an update the
+  algorithm makes after the step counts. The algorithm never sees the eval envs.
 - Checkpoints: the harness may checkpoint whenever the algorithm calls `ctx.env.reset()` (and only
   then), by calling `state_dict()`. To resume, it builds the algorithm anew, calls `load_state_dict`
   and then `train(ctx)` again, whose first env call is `reset()`, returning the same observation as

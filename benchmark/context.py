@@ -1,10 +1,11 @@
 """The training context an algorithm gets: a budget-counting env, the seed, the device, a logger.
 
-`BudgetEnv` is where the harness hooks in: after every env step (evaluation when one is due),
-at every episode's end (the training-episode log) and before every reset (a checkpoint when one is
-due, a clean stop when one was asked for). It also seeds every training reset itself, from the run
-seed and the episode index, so that the initial state of episode i is the same in an uninterrupted
-run and in one resumed at episode i.
+`BudgetEnv` is where the harness hooks in: after every env step (marking an evaluation due),
+before every env step and every reset (running a due evaluation: by then the algorithm has made
+whatever update follows the step that made it due), at every episode's end (the training-episode
+log) and before every reset (a checkpoint when one is due, a clean stop when one was asked for).
+It also seeds every training reset itself, from the run seed and the episode index, so that the
+initial state of episode i is the same in an uninterrupted run and in one resumed at episode i.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from benchmark.seeding import TRAIN_RESET_STREAM, derive_seed
 
 StepHook = Callable[[int], None]
 ResetHook = Callable[[], None]
+BeforeStepHook = Callable[[], None]
 EpisodeHook = Callable[[dict[str, Any]], None]
 """Called with {step, episode, return, length, success} when a training episode ends."""
 AnnotateHook = Callable[[Mapping[str, float]], None]
@@ -40,6 +42,7 @@ class BudgetEnv(gym.Wrapper[Any, Any, Any, Any]):
         self.steps = 0
         self.episodes = 0
         self.after_step: StepHook | None = None
+        self.before_step: BeforeStepHook | None = None
         self.before_reset: ResetHook | None = None
         self.episode_end: EpisodeHook | None = None
         # The current episode's tally (starts afresh at reset: nothing to checkpoint).
@@ -69,6 +72,8 @@ class BudgetEnv(gym.Wrapper[Any, Any, Any, Any]):
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         if self.steps >= self.budget:
             raise BudgetExhausted(f"the budget of {self.budget} env steps is spent")
+        if self.before_step is not None:
+            self.before_step()
         result = self.env.step(action)
         self.steps += 1
         if self._open:

@@ -180,6 +180,9 @@ class _Session:
         self.eval_episodes = resolved.eval.episodes
         self.checkpoint_interval = resolved.checkpoint_interval
         self.evals: list[dict[str, float]] = []
+        # An evaluation due at the last step, run at the algorithm's next env call or at the end
+        # of training, so that it scores the policy after any update that followed that step.
+        self.eval_due = False
         self.elapsed_before = 0.0  # wall time of earlier sessions of this run
         self.last_checkpoint_step = 0
         self.started = time.monotonic()
@@ -220,6 +223,7 @@ class _Session:
         )
         try:
             self.env.after_step = self._after_step
+            self.env.before_step = self._evaluate_if_due
             self.env.before_reset = self._before_reset
             self.env.episode_end = self._episode_end
             if checkpoint is None:
@@ -231,6 +235,7 @@ class _Session:
                 raise RuntimeError(
                     f"train() returned after {self.env.steps} of {self.budget} env steps"
                 )
+            self._evaluate_if_due()  # the budget's evaluation, after the algorithm's last update
             self._write_episode()  # the last episode, if it ended at the budget
         finally:
             self._close_logs()
@@ -304,7 +309,7 @@ class _Session:
 
     def _after_step(self, steps: int) -> None:
         if steps % self.eval_interval == 0 or steps == self.budget:
-            self._evaluate()
+            self.eval_due = True
         now = time.monotonic()
         if self.rate_origin is None:
             self.rate_origin = (steps, now)
@@ -353,6 +358,7 @@ class _Session:
 
     def _before_reset(self) -> None:
         assert self.env is not None
+        self._evaluate_if_due()  # before any checkpoint: it holds every evaluation so far
         self._write_episode()  # before any checkpoint: the log holds every episode before it
         self.episode_extras = {}
         steps = self.env.steps
@@ -364,6 +370,11 @@ class _Session:
             self._checkpoint()
 
     # -- evaluation, checkpoints, logs --------------------------------------------------------
+
+    def _evaluate_if_due(self) -> None:
+        if self.eval_due:
+            self.eval_due = False
+            self._evaluate()
 
     def _evaluate(self) -> None:
         assert self.algo is not None

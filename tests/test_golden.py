@@ -60,9 +60,11 @@ TASKS = [
     SyntheticTask("synthetic/raw", None),
 ]
 FAST = {"reps": 300, "profile_reps": 100, "task_reps": 300, "curve_reps": 100}
-NUMERICS = {"sac": 2, "dsr": 1}
+NUMERICS = {"sac": 3, "dsr": 1}
 """The version of each golden run's numbers, bumped by a change meant to change them. sac 2: the
-critics' one-output layer as a matrix-vector product per member (`EnsembleLinear`, 2026-12-24)."""
+critics' one-output layer as a matrix-vector product per member (`EnsembleLinear`, 2026-12-24).
+sac 3: an evaluation due at a step runs at the next env call, after the update that
+follows the step (2026-12-25)."""
 
 TINY_SKILLS: dict[str, Any] = {
     "dataset_episodes": 12,

@@ -11,11 +11,12 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pytest
 
-from algorithms.base import AlgorithmConfig, TrainContext
+from algorithms.base import AlgorithmConfig, Policy, TrainContext
 from algorithms.registry import ALGORITHMS, register_algorithm
 from benchmark.__main__ import main
 from benchmark.plan import expand
@@ -332,3 +333,41 @@ def test_training_flushes_denormals_and_provenance_says_so(write_suite, tmp_path
     # outside training (skill builds, this test) arithmetic is IEEE again: the check can fail
     after = torch.tensor([SMALLEST_NORMAL_FLOAT32 / 4], dtype=torch.float32) * 1.0
     assert float(after.item()) > 0.0
+
+
+class EpochConfig(AlgorithmConfig):
+    epoch_steps: int = 100
+    """Env steps per epoch: the algorithm "updates" after each epoch's last step."""
+
+
+if "test_epochs" not in ALGORITHMS:
+
+    @register_algorithm("test_epochs")
+    class EpochAlgorithm(RandomActingAlgorithm):
+        """Counts an update after every `epoch_steps`-th env step (as an on-policy method updates
+        after its rollout's last step) and records the count each evaluation policy was taken at."""
+
+        config_class = EpochConfig
+        taken_at: ClassVar[list[int]] = []  # the update count at each eval_policy() call, in order
+        updates = 0
+
+        def on_step(self, ctx: TrainContext) -> None:
+            if ctx.steps % self.config.epoch_steps == 0:
+                self.updates += 1
+
+        def eval_policy(self) -> Policy:
+            type(self).taken_at.append(self.updates)
+            return super().eval_policy()
+
+
+def test_an_evaluation_at_an_update_step_scores_the_updated_policy(write_suite, tmp_path):
+    # Epochs of 100 steps in 200-step Pendulum episodes: the update after step 100 comes
+    # mid-episode (the evaluation runs at the next step), the one after step 200 before a reset,
+    # the one after step 600 at the budget (the evaluation runs once train returns).
+    suite = small_suite(algorithms={"test_epochs": {}}, eval={"interval": 100, "episodes": 1})
+    [cell] = expand(load_suite(write_suite(suite)))
+    EpochAlgorithm.taken_at.clear()
+    assert run_cell(cell, tmp_path / cell.folder_name).status == "done"
+    assert EpochAlgorithm.taken_at == [0, 1, 2, 3, 4, 5, 6]
+    steps = [row.split(",")[0] for row in eval_table(tmp_path / cell.folder_name)[1:]]
+    assert steps == ["0", "100", "200", "300", "400", "500", "600"]
