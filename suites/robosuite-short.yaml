@@ -8,9 +8,11 @@
 # end of its 5,000-skill warm-up (50,000) on; SAC from step 5,000. (Until 2026-12-18 this suite
 # had 20,000 steps, which left every method but SAC untrained, then 60,000: one PPO update;
 # `run` warns of a budget that ends before an algorithm's first update.)
-# Evaluations come every 30k env steps (at 0, 30k, ..., 300k), once per PPO epoch, as in
-# metaworld-short: a 10-episode evaluation is 5,000 env steps, ~18 s at the ~280 steps/s of the
-# fast step (docs/long-horizon.md, "Step rate"), so the 11 of them add ~8% to a cell.
+# Evaluations come every 30k env steps (at 0, 30k, ..., 300k), once per PPO epoch (episodes end by
+# time only, so every epoch ends at a multiple of 30k), each after that epoch's update (the harness
+# evaluates at the next env call since 007f888; metaworld-short's suite commit predates it). A
+# 10-episode evaluation is 5,000 env steps, ~18 s at the ~280 steps/s of the fast step
+# (docs/long-horizon.md, "Step rate"), so the 11 of them add ~8% to a cell.
 # ESTIMATE (`python -m benchmark run suites/robosuite-short.yaml --dry-run --workers 2`): see
 # docs/long-horizon.md.
 name: robosuite-short
