@@ -166,7 +166,8 @@ def test_verify_draws_only_the_cells_of_this_machines_numerics_platform(
     assert (
         "none of its 2 finished cells ran on this machine's numerics platform AVX512-Other" in err
     )
-    assert f"(1 on AVX2-Elsewhere, 1 on {here})" in err
+    counts = ", ".join(f"1 on {name}" for name in sorted(["AVX2-Elsewhere", here]))  # by name
+    assert f"({counts})" in err
 
 
 def test_cell_commit_reads_the_sessions_sha(tmp_path):
