@@ -73,6 +73,8 @@ class SPiRLConfig(AlgorithmConfig):
     """The skill model: preset + overrides (SPiRL: its closed-loop model, preset `spirl`)."""
     gamma: PositiveFraction = 0.99
     """Discount per high-level step, not γ^H (SPiRL: 0.99, rl/components/agent.py:32)."""
+    reward_scale: PositiveFloat = 1.0
+    """Factor on the HL reward in the critics' target (SPiRL: 1, rl/agents/ac_agent.py:104,134)."""
     tau: PositiveFraction = 5e-3
     """Polyak coefficient of the target critics, every update (SPiRL: 5e-3, agent.py:38)."""
     batch_size: PositiveInt = 256

@@ -231,6 +231,7 @@ class SPiRLCore(SACCore):
         self.skills = skills
         self.kl_estimator, self.kl_samples = config.kl_estimator, config.kl_samples
         self.kl_clamp = config.kl_clamp
+        self.reward_scale = config.reward_scale
         # The prior-shaped policy replaces the core's actor (and its optimiser).
         self.actor = PriorInitPolicy(
             skills, config.z_scale, config.log_std_bounds, config.init_policy_from_prior
@@ -267,11 +268,13 @@ class SPiRLCore(SACCore):
 
     @torch.no_grad()
     def compute_target(self, batch: Batch) -> torch.Tensor:
-        """y = R + γ·(1 − terminated)·(min Q̄(s', z') − α·KL(π(·|s') ‖ p(·|s'))), z' ~ π(·|s')."""
+        """y = c·R + γ·(1 − terminated)·(min Q̄(s', z') − α·KL(π(·|s') ‖ p(·|s'))), z' ~ π(·|s'),
+        c the reward scale."""
         next_z, mean, log_std = self.actor.sample_with_distribution(batch.next_obs, self.generator)
         next_q = self.kernels.q(self.critic_target, batch.next_obs, next_z).amin(0)
         value = next_q - self.alpha * self.kl_to_prior(batch.next_obs, mean, log_std)
-        return batch.reward + self.gamma * (1.0 - batch.terminated) * value
+        reward = batch.reward * self.reward_scale  # ×1.0 (the default) is exact: same numbers
+        return reward + self.gamma * (1.0 - batch.terminated) * value
 
     def actor_loss(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """mean(α·KL(π(·|s) ‖ p(·|s)) − min Q(s, z̃)), z̃ ~ π(·|s), and the KL per row (which the

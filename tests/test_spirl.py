@@ -169,6 +169,15 @@ def test_alpha_moves_toward_the_target_divergence():
     assert _alpha_after_updates(make_spirl(autotune=False, alpha=0.3)) == pytest.approx(0.3)
 
 
+def test_reward_scale_multiplies_the_reward_in_the_critics_target():
+    n_z = untrained_skills().latent_dim
+    batch = random_sac_batch(torch.Generator().manual_seed(0), 32, OBS_DIM, n_z)
+    # Two cores built alike (the same seed: the same weights and target noise) but for the scale.
+    unscaled = make_spirl().core.compute_target(batch)
+    scaled = make_spirl(reward_scale=0.1).core.compute_target(batch)
+    torch.testing.assert_close(unscaled - scaled, 0.9 * batch.reward)
+
+
 # ---- the high level's cadence ------------------------------------------------------------
 
 
