@@ -184,6 +184,24 @@ def read_episode_rows(path: Path) -> list[dict[str, float | None]]:
         ]
 
 
+def rows_sessions(provenance: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The sessions of a run's provenance.json whose work its files hold: those from its last
+    fresh start on. A session that started at step 0 after another (the other's checkpoint did
+    not come with the folder: it stayed on that machine's disk) wrote the run's logs afresh, so
+    what the sessions before it ran is in none of the rows.
+
+    Args:
+        provenance: the run's provenance.json, read.
+
+    Returns:
+        Its `sessions` from the last one with `resumed_at_step` 0 on (all of them where none
+        records it).
+    """
+    sessions = list(provenance.get("sessions") or [])
+    starts = [i for i, session in enumerate(sessions) if session.get("resumed_at_step") == 0]
+    return sessions[starts[-1] :] if starts else sessions
+
+
 class RunFolder:
     """Reads and writes one run's folder."""
 

@@ -45,7 +45,7 @@ from benchmark.artifacts.store import ArtifactStore, CorruptArtifact
 from benchmark.files import read_json, write_json
 from benchmark.resolved import ResolvedRun
 from benchmark.status import StatusError, read_suite_record
-from benchmark.store import EVAL_COLUMNS, RunFolder, read_eval_rows
+from benchmark.store import EVAL_COLUMNS, RunFolder, read_eval_rows, rows_sessions
 
 AUDIT_FILE = "verify.json"
 COMPARED_COLUMNS = tuple(c for c in EVAL_COLUMNS if c != "wall_time")
@@ -115,10 +115,11 @@ def finished_cells(results: Path) -> list[str]:
 
 
 def _sessions_value(folder: Path, key: Callable[[Mapping[str, Any]], Any]) -> str:
-    """One value of a run folder's provenance sessions: "unknown" where none records it (or
-    provenance.json cannot be read), "mixed" where the sessions differ."""
+    """One value of the provenance sessions that a run folder's rows come from (`rows_sessions`):
+    "unknown" where none records it (or provenance.json cannot be read), "mixed" where they
+    differ."""
     try:
-        sessions = read_json(RunFolder(folder).provenance).get("sessions") or []
+        sessions = rows_sessions(read_json(RunFolder(folder).provenance))
         values = {key(session) for session in sessions}
     except (OSError, ValueError, AttributeError):
         return "unknown"

@@ -11,7 +11,7 @@ import pytest
 from benchmark import provenance
 from benchmark.__main__ import main
 from benchmark.files import file_sha256, read_json
-from benchmark.store import RunFolder
+from benchmark.store import RunFolder, rows_sessions
 from benchmark.verify import by_commit, cell_commit, cell_platform
 from tests.helpers import small_suite
 
@@ -190,6 +190,22 @@ def test_cell_commit_reads_the_sessions_sha(tmp_path):
         "mixed": ["two"],
         "unknown": ["bad"],
     }
+
+
+def test_a_run_begun_again_from_step_0_is_of_the_session_that_began_it_again(tmp_path):
+    # Its checkpoint stayed on the first machine's disk: the second started afresh, and its
+    # rows are all the second's, on the second's platform and commit.
+    lost = {"numerics": "AVX512-Other", "git": {"sha": "abc"}, "resumed_at_step": 0}
+    again = {"numerics": "AVX2-Here", "git": {"sha": "abc"}, "resumed_at_step": 0}
+    resumed = {"numerics": "AVX512-Other", "git": {"sha": "def"}, "resumed_at_step": 90000}
+    for name, sessions in {"again": [lost, again], "resumed": [again, resumed]}.items():
+        (tmp_path / name).mkdir()
+        record = {"sessions": sessions}
+        (tmp_path / name / "provenance.json").write_text(json.dumps(record))
+        assert rows_sessions(record) == (sessions[1:] if name == "again" else sessions)
+    assert cell_platform(tmp_path / "again") == "AVX2-Here"
+    assert cell_platform(tmp_path / "resumed") == "mixed"  # both sessions' work is in its rows
+    assert cell_commit(tmp_path / "resumed") == "mixed"
 
 
 def test_verify_each_commit_reruns_another_commits_cells_with_its_own_code(
