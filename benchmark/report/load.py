@@ -32,6 +32,7 @@ from benchmark.store import (
     SuiteRecordError,
     read_episode_rows,
     read_eval_rows,
+    rows_sessions,
 )
 from benchmark.tasks.base import Reference, Score, TaskSpec
 from benchmark.variants import (
@@ -119,6 +120,11 @@ class CellRecord:
     def method(self) -> str:
         """The label of the algorithm-and-variant the run belongs to (`sac`, `sac:small_batch`)."""
         return method_label(self.algorithm, self.variant)
+
+    @property
+    def sessions(self) -> list[dict[str, Any]]:
+        """The provenance sessions its rows come from (`benchmark.store.rows_sessions`)."""
+        return rows_sessions(self.provenance)
 
     @property
     def last_step(self) -> int | None:

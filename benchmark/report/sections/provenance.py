@@ -14,7 +14,7 @@ from benchmark.report.render import Block, BulletList, Heading, Paragraph, Table
 from benchmark.report.section import Section, joined
 from benchmark.report.sections.runtime import runtime
 from benchmark.report.tables import DataTable, Value, shown, text_rows
-from benchmark.store import RunFolder, rows_sessions
+from benchmark.store import RunFolder
 
 REPORT_PACKAGES = ("rliable", "arch", "numpy", "scipy", "pandas", "matplotlib", "seaborn")
 """The report's own dependencies, whose versions it states."""
@@ -119,7 +119,7 @@ def cell_commits(sessions: Sequence[dict]) -> list[str]:
     SHA, `(dirty)` where tracked files differed from it, `unknown` where git was not there.
 
     Args:
-        sessions: the sessions its rows come from (`benchmark.store.rows_sessions`).
+        sessions: the sessions its rows come from (`CellRecord.sessions`).
 
     Returns:
         The commits (more than one: the run was resumed on other code).
@@ -156,7 +156,7 @@ def _commits(context: ReportContext) -> Section:
     cells measured different code; and the numerics platforms they ran on."""
     sessions: dict[str, list[Sequence[dict]]] = {}
     for cell in context.results.cells:
-        sessions.setdefault(cell.method, []).append(rows_sessions(cell.provenance))
+        sessions.setdefault(cell.method, []).append(cell.sessions)
     commits = {m: _counts([cell_commits(s) for s in runs]) for m, runs in sessions.items()}
     platforms = {m: _counts([cell_platforms(s) for s in runs]) for m, runs in sessions.items()}
     mixed = sorted(m for m, counts in commits.items() if len(counts) > 1)
@@ -297,7 +297,7 @@ def _run_versions(context: ReportContext) -> list[tuple[str, str]]:
     git: Counter[str] = Counter()
     pythons: Counter[str] = Counter()
     for cell in context.results.cells:
-        for session in rows_sessions(cell.provenance):
+        for session in cell.sessions:
             for name, version in (session.get("packages") or {}).items():
                 packages.setdefault(name, set()).add(str(version))
             info = session.get("git") or {}
@@ -345,8 +345,8 @@ def _cells(context: ReportContext) -> Section:
             final_score=score_of.get(c.folder),
             reason=c.reason,
             state=progress.state,
-            commit=" + ".join(cell_commits(rows_sessions(c.provenance))),
-            platform=" + ".join(cell_platforms(rows_sessions(c.provenance))),
+            commit=" + ".join(cell_commits(c.sessions)),
+            platform=" + ".join(cell_platforms(c.sessions)),
         )
         for c, progress in zip(context.results.cells, context.progress, strict=True)
     ]
